@@ -1,0 +1,82 @@
+"""``sigma_max``: the largest singular value of one matrix or of each matrix in a stack."""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+from cvxpy.atoms.atom import Atom
+
+from singval.atoms._bounds import check_bound
+from singval.errors import ShapeError
+
+__all__ = ["SigmaMax", "sigma_max"]
+
+
+def check_square_stack(expr: cp.Expression, atom: str) -> None:
+    """Raise :class:`ShapeError` unless ``expr`` has shape ``(d, d)`` or ``(m, d, d)``."""
+    shape = tuple(expr.shape)
+    if len(shape) not in (2, 3) or shape[-1] != shape[-2] or shape[-1] == 0:
+        raise ShapeError(
+            f"{atom} needs a square matrix expression of shape (d, d) or a stack (m, d, d); got shape {shape}."
+        )
+
+
+class SigmaMax(Atom):
+    """Largest singular value, convex. Shape ``()`` for ``(d, d)`` input, ``(m,)`` for ``(m, d, d)``.
+
+    Singval's solve rewrites it into the LMI ``[[t I, A], [Aᵀ, t I]] ⪰ 0``
+    (one batched PSD constraint for a stack) with an epigraph variable ``t``.
+    """
+
+    def __init__(self, A: cp.Expression) -> None:
+        super().__init__(A)
+
+    def validate_arguments(self) -> None:
+        check_square_stack(self.args[0], "sigma_max")
+        super().validate_arguments()
+
+    def numeric(self, values: list[np.ndarray]) -> np.ndarray:
+        A = np.asarray(values[0], dtype=float)
+        return np.linalg.svd(A, compute_uv=False)[..., 0]
+
+    def shape_from_args(self) -> tuple[int, ...]:
+        return tuple(self.args[0].shape[:-2])
+
+    def sign_from_args(self) -> tuple[bool, bool]:
+        return (True, False)
+
+    def is_atom_convex(self) -> bool:
+        return True
+
+    def is_atom_concave(self) -> bool:
+        return False
+
+    def is_incr(self, idx: int) -> bool:
+        return False
+
+    def is_decr(self, idx: int) -> bool:
+        return False
+
+    def _grad(self, values: list[np.ndarray]) -> list[None]:
+        return [None]
+
+    def __le__(self, other: object) -> cp.constraints.Inequality:
+        check_bound(other, "sigma_max", "<=")
+        return super().__le__(other)
+
+
+def sigma_max(A: cp.Expression) -> SigmaMax:
+    """Largest singular value of ``A`` (convex).
+
+    Parameters
+    ----------
+    A : cvxpy.Expression, shape (d, d) or (m, d, d)
+        Affine in the variables for DCP use.
+
+    Returns
+    -------
+    SigmaMax
+        Expression of shape ``()`` or ``(m,)``. Use as ``sigma_max(A) <= Gamma``
+        (number, array ``(m,)``, Parameter or Variable) or in objectives.
+    """
+    return SigmaMax(cp.Expression.cast_to_const(A))

@@ -1,0 +1,329 @@
+"""The re-anchoring loop (paper Algorithms 1 and 2) with a phase-I for infeasible anchors."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from typing import Literal
+
+import cvxpy as cp
+import numpy as np
+
+from singval.atoms.anchor import Anchor
+from singval.atoms.sigma_max import SigmaMax
+from singval.atoms.sigma_min import SigmaMin
+from singval.errors import InfeasibleError, SingvalError, SolverError
+from singval.iterate.result import AtomCertificate, IterationRecord, Result
+from singval.iterate.rewrite import AnchorMode, Rewriter
+from singval.rotations import project_to_rotations
+from singval.solvers.base import Session, StepInfo
+from singval.solvers.presets import loop_tolerance, preset_options
+from singval.solvers.registry import default_solver, get_backend
+
+__all__ = ["solve", "PARAMETER_MODE_MAX_ANCHORS"]
+
+log = logging.getLogger("singval")
+
+#: Up to this many anchor matrices the anchors stay CVXPY Parameters (one compile);
+#: above it they are rebuilt as constants every iteration (DESIGN.md, Conventions).
+PARAMETER_MODE_MAX_ANCHORS = 32
+
+_OK = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
+_INFEASIBLE = (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
+
+
+def _n_cones(rewriter: Rewriter) -> int:
+    return int(sum(np.prod(a.args[0].shape[:-2], dtype=int) for a in rewriter.atoms))
+
+
+def _anchored_values(rewriter: Rewriter) -> dict[int, np.ndarray]:
+    values = {}
+    for anchor in rewriter.anchors:
+        expr = anchor.expr
+        if id(expr) not in values:
+            val = expr.value
+            if val is not None:
+                values[id(expr)] = np.asarray(val, dtype=float)
+    return values
+
+
+def _reanchor(rewriter: Rewriter, values: dict[int, np.ndarray]) -> None:
+    rotations: dict[int, np.ndarray] = {}
+    for anchor in rewriter.anchors:
+        key = id(anchor.expr)
+        if key not in values:
+            continue
+        if key not in rotations:
+            rotations[key] = project_to_rotations(values[key])
+        anchor.value = rotations[key]
+
+
+def _step(prev: dict[int, np.ndarray] | None, cur: dict[int, np.ndarray]) -> float | None:
+    if not prev:
+        return None
+    steps = [np.sqrt(((cur[k] - prev[k]) ** 2).sum(axis=(-2, -1))).max() for k in cur if k in prev]
+    return float(max(steps)) if steps else None
+
+
+def _snapshot(problem: cp.Problem) -> dict[int, np.ndarray | None]:
+    return {id(v): (None if v.value is None else np.array(v.value, copy=True)) for v in problem.variables()}
+
+
+def _restore(problem: cp.Problem, snap: dict[int, np.ndarray | None]) -> None:
+    for v in problem.variables():
+        val = snap.get(id(v))
+        if val is not None:
+            v.value = val
+
+
+def _certify_atoms(problem: cp.Problem, rewriter: Rewriter) -> AtomCertificate | None:
+    smax, smin, flips = [], [], 0
+    for atom in rewriter.atoms:
+        val = atom.args[0].value
+        if val is None:
+            return None
+        sv = np.linalg.svd(np.asarray(val, dtype=float), compute_uv=False)
+        smax.append(sv[..., 0].max())
+        smin.append(sv[..., -1].min())
+        if isinstance(atom, SigmaMin):
+            flips += int(np.sum(np.linalg.det(np.asarray(val, dtype=float)) < 0))
+    violations = []
+    for con in problem.constraints:
+        try:
+            v = con.violation()
+        except (ValueError, TypeError):
+            continue
+        if v is not None:
+            violations.append(float(np.max(v)) if np.size(v) else 0.0)
+    return AtomCertificate(
+        sigma_max=float(max(smax)) if smax else float("nan"),
+        sigma_min=float(min(smin)) if smin else float("nan"),
+        flips=flips,
+        max_violation=max(violations) if violations else 0.0,
+    )
+
+
+class _Loop:
+    """State of one :func:`solve` call."""
+
+    def __init__(self, problem, rewriter, session, callback, max_iters, tol, step_tol):
+        self.problem = problem
+        self.rewriter = rewriter
+        self.session: Session = session
+        self.callback = callback
+        self.max_iters = max_iters
+        self.tol = tol
+        self.step_tol = step_tol
+        self.records: list[IterationRecord] = []
+        self.prev_values: dict[int, np.ndarray] | None = _anchored_values(rewriter)
+
+    def one(self, phase: str, index: int) -> tuple[StepInfo, IterationRecord]:
+        info = self.session.solve(phase1=(phase == "phase1"))
+        t0 = time.perf_counter()
+        step = None
+        if info.status in _OK:
+            values = _anchored_values(self.rewriter)
+            step = _step(self.prev_values, values)
+            _reanchor(self.rewriter, values)
+            self.prev_values = values
+        rec = IterationRecord(
+            index=index, phase=phase, objective=info.objective, status=info.status, step=step,
+            rewrite_time=info.rewrite_time, compile_time=info.compile_time, solve_time=info.solve_time,
+            reanchor_time=time.perf_counter() - t0, solver_time=info.solver_time, setup_time=info.setup_time,
+            solver_iterations=info.iterations,
+        )
+        self.records.append(rec)
+        log.info("%s %d: %s objective %.8g (step %s, compile %.2fs, solve %.2fs)", phase, index, info.status,
+                 info.objective, "-" if step is None else f"{step:.3g}", info.compile_time, info.solve_time)
+        if self.callback is not None:
+            self.callback(rec)
+        return info, rec
+
+    def converged(self, prev_obj: float | None, obj: float, step: float | None) -> bool:
+        if prev_obj is not None and abs(prev_obj - obj) <= self.tol * max(1.0, abs(obj)):
+            return True
+        return self.step_tol is not None and step is not None and step <= self.step_tol
+
+
+def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
+    """Minimise the σmin slacks with re-anchoring until they vanish; return the slack reached."""
+    if not loop.rewriter.slacks and not any(isinstance(a, SigmaMin) for a in loop.rewriter.atoms):
+        raise InfeasibleError("The problem is infeasible and has no sigma_min terms to relax: "
+                              "check the other constraints (bounds, positions).", slack=None)
+    best = np.inf
+    prev = None
+    for it in range(max_iters):
+        info, rec = loop.one("phase1", it)
+        if info.status not in _OK:
+            raise InfeasibleError(
+                f"Phase-I failed (solver status {info.status!r}): the constraints other than sigma_min bounds "
+                "cannot be met together.", slack=None if not np.isfinite(best) else best)
+        best = min(best, info.objective)
+        if info.objective <= slack_tol:
+            return info.objective
+        if prev is not None and prev - info.objective <= loop.tol * max(1.0, abs(info.objective)):
+            break
+        prev = info.objective
+    raise InfeasibleError(
+        f"Phase-I stopped at total slack {best:.3g} > {slack_tol:g}: no anchors found that make the "
+        "sigma_min bounds feasible; loosen the bounds or start from a better map.", slack=float(best))
+
+
+def solve(
+    problem: cp.Problem,
+    solver: str | None = None,
+    *,
+    max_iters: int = 50,
+    tol: float | None = None,
+    step_tol: float | None = None,
+    phase1: Literal["auto", "always", "never"] = "auto",
+    phase1_max_iters: int = 50,
+    phase1_tol: float | None = None,
+    tolerance: str = "default",
+    solver_options: dict | None = None,
+    anchor_mode: Literal["auto"] | AnchorMode = "auto",
+    warm_start: bool = True,
+    verbose: bool = False,
+    callback: Callable[[IterationRecord], None] | None = None,
+) -> Result:
+    """Solve a problem with singular-value atoms by re-anchoring (paper Algorithm 2).
+
+    Each iteration solves the convex problem with every ``sigma_min`` anchored at
+    its current rotation, then sets each :class:`~singval.Anchor` to the polar
+    rotation of its expression's new value. The objective never increases.
+
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+        DCP problem that may contain ``sigma_max`` / ``sigma_min`` atoms and Anchors.
+    solver : str, optional
+        A usable backend (``singval.solvers.usable_solvers()``); by default
+        Clarabel for small problems, SCS for large ones.
+    max_iters : int
+        Most main-phase solves.
+    tol : float, optional
+        Stop when the objective decreases by at most ``tol * max(1, |f|)``; by default
+        matched to the solver's accuracy (:func:`singval.solvers.presets.loop_tolerance`).
+    step_tol : float, optional
+        Also stop when ``max_j ||A_j^(n) - A_j^(n-1)||_F <= step_tol`` (Algorithm 2's test).
+    phase1 : {"auto", "always", "never"}
+        ``"auto"``: run phase-I when the first solve is infeasible.
+    phase1_max_iters, phase1_tol : int, float
+        Phase-I limits: it succeeds when the slacks' sum is at most ``phase1_tol``
+        (default: ``tol`` times the number of slack entries).
+    tolerance : {"low", "default", "high"}
+        Solver tolerance preset (:mod:`singval.solvers.presets`).
+    solver_options : dict, optional
+        Extra solver options (override the preset).
+    anchor_mode : {"auto", "constant", "parameter"}
+        How anchors enter each solve; ``"auto"`` picks Parameters (one compile)
+        up to :data:`PARAMETER_MODE_MAX_ANCHORS` anchor matrices, constants otherwise.
+    warm_start : bool
+        Warm-start the solver from the previous iterate (SCS).
+    verbose : bool
+        Solver output.
+    callback : callable, optional
+        Called with each :class:`IterationRecord`.
+
+    Returns
+    -------
+    Result
+        The variables of ``problem`` hold the final point; ``problem.value`` and
+        ``problem.status`` are set too.
+
+    Raises
+    ------
+    InfeasibleError
+        The first anchors are infeasible and phase-I cannot repair them (or ``phase1="never"``).
+    SolverError
+        Unknown/unusable solver or solver failure on the first solve.
+    """
+    t_start = time.perf_counter()
+    if not isinstance(problem, cp.Problem):
+        raise SingvalError(f"singval.solve needs a cvxpy.Problem; got {type(problem).__name__}.")
+    if not problem.is_dcp():
+        raise SingvalError("The problem is not DCP: singval atoms need affine arguments; sigma_max may appear where "
+                           "a convex term is allowed, sigma_min where a concave one is.")
+    if phase1 not in ("auto", "always", "never"):
+        raise SingvalError(f"phase1 must be 'auto', 'always' or 'never'; got {phase1!r}.")
+    rewriter = Rewriter(problem, anchor_mode="constant")
+    if anchor_mode == "auto":
+        anchor_mode = "parameter" if rewriter.n_anchor_matrices <= PARAMETER_MODE_MAX_ANCHORS else "constant"
+    rewriter.anchor_mode = anchor_mode
+    name = (solver or default_solver(_n_cones(rewriter))).upper()
+    backend = get_backend(name)
+    options = preset_options(name, tolerance)
+    options.update(solver_options or {})
+    if tol is None:
+        tol = loop_tolerance(name, tolerance)
+    if phase1_tol is None:
+        n_slack = sum(int(np.prod(a.shape, dtype=int)) for a in rewriter.atoms if isinstance(a, SigmaMin))
+        phase1_tol = tol * max(1, n_slack)
+    session = backend.session(rewriter, options, warm_start=warm_start, verbose=verbose)
+    loop = _Loop(problem, rewriter, session, callback, max_iters, tol, step_tol)
+    has_min = any(isinstance(a, SigmaMin) for a in rewriter.atoms)
+
+    slack = None
+    if phase1 == "always" and has_min:
+        slack = _phase1(loop, phase1_max_iters, phase1_tol)
+
+    status, message = "max_iters", ""
+    prev_obj: float | None = None
+    good = None
+    monotone = True
+    index = 0
+    while index < max_iters:
+        info, rec = loop.one("main", index)
+        if info.status in _INFEASIBLE and good is None:
+            rec.phase = "start"
+            if phase1 == "never" or not has_min or slack is not None:
+                raise InfeasibleError(
+                    f"The convex problem is {info.status} with the initial anchors"
+                    + ("" if has_min else " (and has no sigma_min terms to relax)")
+                    + "; use phase1='auto' or start from a feasible map.", slack=slack)
+            slack = _phase1(loop, phase1_max_iters, phase1_tol)
+            continue  # retry the main problem from the repaired anchors
+        if info.status not in _OK:
+            if good is None:
+                raise SolverError(f"{name} returned status {info.status!r} on the first solve.",
+                                  solver=name, status=info.status)
+            _restore(problem, good)
+            values = _anchored_values(rewriter)
+            _reanchor(rewriter, values)
+            status = "stalled"
+            message = f"iteration {index}: {name} returned {info.status!r}; kept the last good iterate"
+            log.warning(message)
+            break
+        good = _snapshot(problem)
+        if prev_obj is not None and info.objective > prev_obj + 10 * tol * max(1.0, abs(prev_obj)):
+            monotone = False
+            log.warning("objective increased from %.10g to %.10g at iteration %d (solver inaccuracy?)",
+                        prev_obj, info.objective, index)
+        if loop.converged(prev_obj, info.objective, rec.step):
+            status = "converged"
+            break
+        if not rewriter.anchors:
+            status = "converged"
+            message = "no anchors: one convex solve"
+            break
+        prev_obj = info.objective
+        index += 1
+
+    objective = problem.objective.value
+    objective = float(objective) if objective is not None else float("nan")
+    problem._status = cp.OPTIMAL if status == "converged" else cp.OPTIMAL_INACCURATE
+    problem._value = objective
+    return Result(
+        status=status,
+        solver=name,
+        solver_version=backend.version(),
+        objective=objective,
+        iterations=loop.records,
+        anchors={a.name(): np.array(a.value, copy=True) for a in rewriter.anchors},
+        certificate=_certify_atoms(problem, rewriter),
+        phase1_slack=slack,
+        monotone=monotone,
+        total_time=time.perf_counter() - t_start,
+        message=message,
+    )

@@ -1,0 +1,107 @@
+"""Batched rotations: det-corrected polar decomposition, projection to SO(d),
+geodesic angles. numpy only (no CVXPY here, see DESIGN.md's layers)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from singval.errors import ShapeError
+
+__all__ = ["polar", "project_to_rotations", "geodesic_angle", "is_rotation"]
+
+
+def _as_square_stack(A: ArrayLike, name: str = "A") -> NDArray[np.float64]:
+    A = np.asarray(A, dtype=float)
+    if A.ndim < 2 or A.shape[-1] != A.shape[-2]:
+        raise ShapeError(f"{name} must be a square matrix (d, d) or a stack (..., d, d); got shape {A.shape}.")
+    return A
+
+
+def polar(A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Det-corrected polar decomposition ``A = R S`` of one matrix or a stack.
+
+    Parameters
+    ----------
+    A : array_like, shape (..., d, d)
+
+    Returns
+    -------
+    R : ndarray, shape (..., d, d)
+        Rotations (``R^T R = I``, ``det R = +1``): the closest rotation to ``A``.
+    S : ndarray, shape (..., d, d)
+        Symmetric, ``S = R^T A``. Positive semidefinite when ``det A >= 0``;
+        otherwise its smallest eigenvalue is ``-sigma_min(A)``.
+    """
+    A = _as_square_stack(A)
+    U, s, Vt = np.linalg.svd(A)
+    det = np.linalg.det(U @ Vt)
+    sign = np.where(det < 0, -1.0, 1.0)
+    U = U.copy()
+    U[..., :, -1] *= sign[..., None]
+    s = s.copy()
+    s[..., -1] *= sign
+    R = U @ Vt
+    S = np.swapaxes(Vt, -1, -2) @ (s[..., :, None] * Vt)
+    return R, S
+
+
+def project_to_rotations(A: ArrayLike) -> NDArray[np.float64]:
+    """Closest rotation(s) in the Frobenius norm (the rotation factor of :func:`polar`).
+
+    Parameters
+    ----------
+    A : array_like, shape (..., d, d)
+
+    Returns
+    -------
+    ndarray, shape (..., d, d)
+    """
+    return polar(A)[0]
+
+
+def geodesic_angle(R1: ArrayLike, R2: ArrayLike) -> NDArray[np.float64]:
+    """Geodesic distance on SO(3) (the rotation angle of ``R1^T R2``), in radians.
+
+    For d = 2 it is the absolute in-plane angle. Inputs broadcast.
+
+    Parameters
+    ----------
+    R1, R2 : array_like, shape (..., d, d), d in {2, 3}
+
+    Returns
+    -------
+    ndarray, shape (...)
+        Angles in ``[0, pi]``.
+    """
+    R1 = _as_square_stack(R1, "R1")
+    R2 = _as_square_stack(R2, "R2")
+    d = R1.shape[-1]
+    if d not in (2, 3) or R2.shape[-1] != d:
+        raise ShapeError(f"geodesic_angle needs 2x2 or 3x3 rotations of the same size; got {R1.shape} and {R2.shape}.")
+    Q = np.swapaxes(R1, -1, -2) @ R2
+    if d == 2:
+        return np.abs(np.arctan2(Q[..., 1, 0], Q[..., 0, 0]))
+    # The angle from the skew part (accurate near 0) and the trace (accurate near pi).
+    skew = np.stack([Q[..., 2, 1] - Q[..., 1, 2], Q[..., 0, 2] - Q[..., 2, 0], Q[..., 1, 0] - Q[..., 0, 1]], -1)
+    sin2 = 0.5 * np.linalg.norm(skew, axis=-1)
+    cos_ = 0.5 * (np.trace(Q, axis1=-2, axis2=-1) - 1.0)
+    return np.arctan2(sin2, cos_)
+
+
+def is_rotation(R: ArrayLike, atol: float = 1e-6) -> NDArray[np.bool_]:
+    """Whether each matrix is a rotation: ``R^T R = I`` within ``atol`` and ``det R > 0``.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., d, d)
+    atol : float
+
+    Returns
+    -------
+    ndarray of bool, shape (...)
+    """
+    R = _as_square_stack(R, "R")
+    d = R.shape[-1]
+    err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(d)).max(axis=(-2, -1))
+    return (err <= atol) & (np.linalg.det(R) > 0)

@@ -1,0 +1,68 @@
+"""Tolerance presets ``low`` / ``default`` / ``high`` mapped to each solver's own options."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from singval.errors import SolverError
+
+__all__ = ["Preset", "PRESETS", "LOOP_TOL", "preset_options", "loop_tolerance"]
+
+Preset = Literal["low", "default", "high"]
+
+#: solver name -> preset -> options passed to CVXPY's ``solve``.
+PRESETS: dict[str, dict[str, dict[str, float | int]]] = {
+    "SCS": {
+        "low": {"eps_abs": 1e-3, "eps_rel": 1e-3, "max_iters": 20_000},
+        "default": {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iters": 100_000},
+        "high": {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iters": 200_000},
+    },
+    "CLARABEL": {
+        "low": {"tol_gap_abs": 1e-5, "tol_gap_rel": 1e-5, "tol_feas": 1e-5},
+        "default": {"tol_gap_abs": 1e-8, "tol_gap_rel": 1e-8, "tol_feas": 1e-8},
+        "high": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "max_iter": 400},
+    },
+    "MOSEK": {
+        "low": {"mosek_params": {"MSK_DPAR_INTPNT_CO_TOL_REL_GAP": 1e-5, "MSK_DPAR_INTPNT_CO_TOL_PFEAS": 1e-5}},
+        "default": {},
+        "high": {"mosek_params": {"MSK_DPAR_INTPNT_CO_TOL_REL_GAP": 1e-10, "MSK_DPAR_INTPNT_CO_TOL_PFEAS": 1e-10}},
+    },
+    "CVXOPT": {
+        "low": {"abstol": 1e-5, "reltol": 1e-5, "feastol": 1e-5},
+        "default": {"abstol": 1e-7, "reltol": 1e-6, "feastol": 1e-7},
+        "high": {"abstol": 1e-9, "reltol": 1e-8, "feastol": 1e-9},
+    },
+}
+
+
+def preset_options(solver: str, preset: str) -> dict:
+    """Solver options for a tolerance preset.
+
+    Parameters
+    ----------
+    solver : str
+        Solver name (upper case, as CVXPY spells it).
+    preset : {"low", "default", "high"}
+
+    Returns
+    -------
+    dict
+        A fresh copy; empty for solvers without a table (their own defaults).
+    """
+    if preset not in ("low", "default", "high"):
+        raise SolverError(f"Unknown tolerance preset {preset!r}; use 'low', 'default' or 'high'.", solver=solver)
+    table = PRESETS.get(solver.upper(), {})
+    return {k: (dict(v) if isinstance(v, dict) else v) for k, v in table.get(preset, {}).items()}
+
+
+#: Relative objective decrease below which the re-anchoring loop stops, per solver and
+#: preset: a first-order solver's objective is only accurate to about its eps.
+LOOP_TOL: dict[str, dict[str, float]] = {
+    "SCS": {"low": 1e-3, "default": 1e-5, "high": 1e-7},
+}
+_DEFAULT_LOOP_TOL = {"low": 1e-4, "default": 1e-6, "high": 1e-8}
+
+
+def loop_tolerance(solver: str, preset: str) -> float:
+    """Default ``tol`` of :func:`singval.solve` for ``solver`` at tolerance ``preset``."""
+    return LOOP_TOL.get(solver.upper(), _DEFAULT_LOOP_TOL).get(preset, _DEFAULT_LOOP_TOL["default"])

@@ -1,0 +1,88 @@
+"""Registry of the backends singval can drive, and which of them work on this machine."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from singval.errors import SolverError
+from singval.solvers.base import Backend
+from singval.solvers.cvxpy_backend import CvxpyBackend, sdp_capable_cvxpy_solvers
+
+__all__ = ["register_backend", "get_backend", "usable_solvers", "unusable_solvers", "solver_version",
+           "default_solver"]
+
+_BACKENDS: dict[str, Backend] = {}
+
+#: Above this many singular-value cones SCS is the default, below it Clarabel.
+DEFAULT_CLARABEL_MAX_CONES = 1_000
+
+
+def register_backend(backend: Backend) -> None:
+    """Make ``backend`` available under ``backend.name`` (replacing one of that name)."""
+    _BACKENDS[backend.name.upper()] = backend
+    _probe.cache_clear()
+
+
+def _known() -> dict[str, Backend]:
+    for name in sdp_capable_cvxpy_solvers():
+        _BACKENDS.setdefault(name, CvxpyBackend(name))
+    return _BACKENDS
+
+
+@lru_cache(maxsize=None)
+def _probe(name: str) -> str | None:
+    return _known()[name].probe()
+
+
+def usable_solvers() -> list[str]:
+    """Names of the backends whose tiny test solve succeeds here (cached per process)."""
+    return [name for name in sorted(_known()) if _probe(name) is None]
+
+
+def unusable_solvers() -> dict[str, str]:
+    """Installed backends that fail their test solve, with the reason."""
+    out = {}
+    for name in sorted(_known()):
+        reason = _probe(name)
+        if reason is not None:
+            out[name] = reason
+    return out
+
+
+def get_backend(name: str) -> Backend:
+    """The usable backend called ``name`` (case-insensitive).
+
+    Raises
+    ------
+    SolverError
+        Unknown, not installed or unusable here; the message lists the usable ones.
+    """
+    key = str(name).upper()
+    known = _known()
+    usable = ", ".join(usable_solvers()) or "none"
+    if key not in known:
+        raise SolverError(f"Unknown or uninstalled solver {name!r}; usable here: {usable}.", solver=key)
+    reason = _probe(key)
+    if reason is not None:
+        raise SolverError(f"Solver {key} is installed but not usable here ({reason}); usable here: {usable}.",
+                          solver=key)
+    return known[key]
+
+
+def solver_version(name: str) -> str:
+    """Version of the solver behind backend ``name``."""
+    return get_backend(name).version()
+
+
+def default_solver(n_cones: int) -> str:
+    """The default backend for a problem with ``n_cones`` singular-value cones.
+
+    Clarabel (interior point, accurate) for small problems, SCS (first order,
+    scales) above :data:`DEFAULT_CLARABEL_MAX_CONES`; whichever is usable.
+    """
+    usable = usable_solvers()
+    order = ["CLARABEL", "SCS"] if n_cones <= DEFAULT_CLARABEL_MAX_CONES else ["SCS", "CLARABEL"]
+    for name in order + usable:
+        if name in usable:
+            return name
+    raise SolverError("No usable SDP solver is installed; install scs or clarabel (pip install scs clarabel).")
