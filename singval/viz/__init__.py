@@ -1,0 +1,5 @@
+"""Off-screen rendering of meshes to PNG (pyvista). Not needed by the numerics."""
+
+from singval.viz.render import RenderError, render_mesh, render_surfaces, rendering_available
+
+__all__ = ["RenderError", "render_mesh", "render_surfaces", "rendering_available"]
