@@ -25,9 +25,12 @@ __all__ = ["solve", "PARAMETER_MODE_MAX_ANCHORS"]
 
 log = logging.getLogger("singval")
 
-#: Up to this many anchor matrices the anchors stay CVXPY Parameters (one compile);
-#: above it they are rebuilt as constants every iteration (DESIGN.md, Conventions).
-PARAMETER_MODE_MAX_ANCHORS = 32
+#: Up to this many anchor matrices ``anchor_mode="auto"`` keeps the anchors as CVXPY
+#: Parameters (one compile); above it they are rebuilt as constants every iteration.
+#: 0: constants always. Measured (docs/architecture.md): a Parameter-mode first compile
+#: costs ~60 constant-mode compiles even with 15 anchors (0.39 s vs 0.0065 s), and DPP
+#: grows quadratically with the stack; constants are never slower overall here.
+PARAMETER_MODE_MAX_ANCHORS = 0
 
 _OK = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
 _INFEASIBLE = (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE)
@@ -116,6 +119,7 @@ class _Loop:
         self.tol = tol
         self.step_tol = step_tol
         self.records: list[IterationRecord] = []
+        self.stop_requested = False
         self.prev_values: dict[int, np.ndarray] | None = _anchored_values(rewriter)
 
     def one(self, phase: str, index: int) -> tuple[StepInfo, IterationRecord]:
@@ -136,8 +140,7 @@ class _Loop:
         self.records.append(rec)
         log.info("%s %d: %s objective %.8g (step %s, compile %.2fs, solve %.2fs)", phase, index, info.status,
                  info.objective, "-" if step is None else f"{step:.3g}", info.compile_time, info.solve_time)
-        if self.callback is not None:
-            self.callback(rec)
+        self.stop_requested = bool(self.callback(rec)) if self.callback is not None else False
         return info, rec
 
     def converged(self, prev_obj: float | None, obj: float, step: float | None) -> bool:
@@ -183,6 +186,7 @@ def solve(
     tolerance: str = "default",
     solver_options: dict | None = None,
     anchor_mode: Literal["auto"] | AnchorMode = "auto",
+    objective_scale: float | Literal["auto"] = "auto",
     warm_start: bool = True,
     verbose: bool = False,
     callback: Callable[[IterationRecord], None] | None = None,
@@ -218,13 +222,18 @@ def solve(
         Extra solver options (override the preset).
     anchor_mode : {"auto", "constant", "parameter"}
         How anchors enter each solve; ``"auto"`` picks Parameters (one compile)
-        up to :data:`PARAMETER_MODE_MAX_ANCHORS` anchor matrices, constants otherwise.
+        up to :data:`PARAMETER_MODE_MAX_ANCHORS` anchor matrices (currently none),
+        constants otherwise.
+    objective_scale : float or "auto"
+        Factor on the objective inside the solver (values reported unscaled);
+        ``"auto"`` lets the backend choose (SCS: the number of singular-value matrices).
     warm_start : bool
         Warm-start the solver from the previous iterate (SCS).
     verbose : bool
         Solver output.
     callback : callable, optional
-        Called with each :class:`IterationRecord`.
+        Called with each :class:`IterationRecord`; returning ``True`` after a main
+        iteration stops the loop (status ``"stopped"``).
 
     Returns
     -------
@@ -253,6 +262,8 @@ def solve(
     rewriter.anchor_mode = anchor_mode
     name = (solver or default_solver(_n_cones(rewriter))).upper()
     backend = get_backend(name)
+    rewriter.objective_scale = float(backend.objective_scale(_n_cones(rewriter))
+                                     if objective_scale == "auto" else objective_scale)
     options = preset_options(name, tolerance)
     options.update(solver_options or {})
     if tol is None:
@@ -302,6 +313,10 @@ def solve(
                         prev_obj, info.objective, index)
         if loop.converged(prev_obj, info.objective, rec.step):
             status = "converged"
+            break
+        if loop.stop_requested:
+            status = "stopped"
+            message = f"the callback asked to stop after iteration {index}"
             break
         if not rewriter.anchors:
             status = "converged"

@@ -85,7 +85,7 @@ class Result:
     Attributes
     ----------
     status : str
-        ``"converged"`` (objective decrease below ``tol``), ``"max_iters"``, or
+        ``"converged"`` (objective decrease below ``tol``), ``"max_iters"``, ``"stopped"`` (by the callback), or
         ``"stalled"`` (a later solve failed; the last good iterate is kept).
     solver : str
     solver_version : str

@@ -71,10 +71,14 @@ class Rewriter:
         The user's problem; it is not modified.
     anchor_mode : {"constant", "parameter"}
         How anchors enter the rewritten problem.
+    objective_scale : float
+        Factor on the rewritten objective (a first-order solver's convergence
+        depends on it); solution values are unchanged, objective values scale.
     """
 
     problem: cp.Problem
     anchor_mode: AnchorMode = "constant"
+    objective_scale: float = 1.0
     atoms: list[SigmaMax | SigmaMin] = field(default_factory=list, init=False)
     anchors: list[Anchor] = field(default_factory=list, init=False)
     _expansions: dict[int, Expansion] = field(default_factory=dict, init=False)
@@ -165,6 +169,8 @@ class Rewriter:
             slack_terms = [cp.sum(e.slack) for e in self._expansions.values() if e.slack is not None]
             extra += [e.slack >= 0 for e in self._expansions.values() if e.slack is not None]
             obj = cp.Minimize(cp.sum(cp.hstack(slack_terms)) if slack_terms else cp.Constant(0.0))
+        if self.objective_scale != 1.0:
+            obj = type(obj)(self.objective_scale * obj.args[0])
         prob = cp.Problem(obj, cons + extra)
         if self.anchor_mode == "parameter":
             self._cached[phase1] = prob

@@ -65,6 +65,10 @@ class Backend(ABC):
     def probe(self) -> str | None:
         """``None`` when a tiny solve succeeds here, else the reason it is not usable."""
 
+    def objective_scale(self, n_cones: int) -> float:
+        """Default factor on the objective for a problem with ``n_cones`` singular-value matrices."""
+        return 1.0
+
     @abstractmethod
     def session(self, rewriter: "Rewriter", options: dict, *, warm_start: bool = True, verbose: bool = False) -> Session:
         """Start a session solving ``rewriter``'s problem with solver ``options``."""

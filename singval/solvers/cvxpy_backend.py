@@ -63,9 +63,10 @@ class CvxpySession(Session):
             raise SolverError(f"{self.solver} failed: {exc}", solver=self.solver, status=str(exc)) from exc
         stats = prob.solver_stats
         value = prob.value
+        scale = self.rewriter.objective_scale
         return StepInfo(
             status=str(prob.status),
-            objective=float(value) if value is not None and np.isfinite(value) else float("nan"),
+            objective=float(value) / scale if value is not None and np.isfinite(value) else float("nan"),
             rewrite_time=t1 - t0,
             compile_time=t2 - t1,
             solve_time=t3 - t2,
@@ -100,6 +101,15 @@ class CvxpyBackend(Backend):
         if prob.status != cp.OPTIMAL or prob.value is None or abs(prob.value - 1.0) > 1e-3:
             return f"a tiny SDP returned status {prob.status!r}, value {prob.value}"
         return None
+
+    def objective_scale(self, n_cones: int) -> float:
+        """SCS converges ~10x faster when the objective is scaled by the number of cones.
+
+        Energies use volumes normalised to sum 1, so the objective is tiny against the
+        LMIs' entries; measured on the bcd bar (2,016 tets, eps 1e-4): 4,725 SCS
+        iterations unscaled, 400-525 with a factor of 100..20,000 (docs/architecture.md).
+        """
+        return float(max(1, n_cones)) if self.name == "SCS" else 1.0
 
     def session(self, rewriter: Rewriter, options: dict, *, warm_start: bool = True, verbose: bool = False) -> CvxpySession:
         return CvxpySession(rewriter, self.name, options, warm_start=warm_start, verbose=verbose)
