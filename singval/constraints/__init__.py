@@ -1,0 +1,7 @@
+"""The paper's constraints (§6.1) on a :class:`~singval.maps.SimplicialMap`: bi, bsi, bcd, eqc, positions."""
+
+from singval.constraints.distortion import bcd, bi, bsi, eqc, positions
+
+CONSTRAINTS = {"bi": bi, "bsi": bsi, "bcd": bcd}
+
+__all__ = ["bi", "bsi", "bcd", "eqc", "positions", "CONSTRAINTS"]

@@ -1,0 +1,135 @@
+"""Bounded isometry (bi), bounded scaled isometry (bsi), bounded conformal distortion (bcd),
+the eqc feasibility problem (paper eq. 15) and hard positional constraints."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+from numpy.typing import ArrayLike
+
+from singval.errors import BoundError
+from singval.maps import SimplicialMap
+
+__all__ = ["bi", "bsi", "bcd", "eqc", "positions", "EqcProblem", "BsiScale"]
+
+Bound = float | cp.Parameter
+
+
+def _check_k(k: Bound, name: str) -> None:
+    value = k.value if isinstance(k, cp.Parameter) else k
+    if value is None or not np.isfinite(value) or value < 1:
+        raise BoundError(f"{name}: the bound k must be a finite number >= 1; got {value}.")
+
+
+def bi(fmap: SimplicialMap, k: Bound) -> list[cp.Constraint]:
+    """k-bounded isometry: ``1/k <= σmin(A_j) <= σmax(A_j) <= k`` (and ``det A_j > 0``).
+
+    Parameters
+    ----------
+    fmap : SimplicialMap
+    k : float or cvxpy.Parameter, >= 1
+
+    Returns
+    -------
+    list of cvxpy.Constraint
+    """
+    _check_k(k, "bi")
+    inv = 1.0 / k if not isinstance(k, cp.Expression) else cp.inv_pos(k)
+    return [fmap.sigma_max <= k, fmap.sigma_min >= inv]
+
+
+@dataclass
+class BsiScale:
+    """The global scale of a bsi constraint: ``s/k <= σmin <= σmax <= s k``."""
+
+    s: cp.Variable
+    constraints: list[cp.Constraint]
+
+
+def bsi(fmap: SimplicialMap, k: Bound) -> BsiScale:
+    """k-bounded scaled isometry with a global scale variable ``s > 0``.
+
+    Parameters
+    ----------
+    fmap : SimplicialMap
+    k : float or cvxpy.Parameter, >= 1
+
+    Returns
+    -------
+    BsiScale
+        The scale variable and the constraints ``σmax <= s k``, ``σmin >= s / k``.
+    """
+    _check_k(k, "bsi")
+    s = cp.Variable(nonneg=True, name="bsi_scale")
+    if isinstance(k, cp.Expression):
+        cons = [fmap.sigma_max <= s * k, fmap.sigma_min >= s * cp.inv_pos(k)]
+    else:
+        cons = [fmap.sigma_max <= s * k, fmap.sigma_min >= s / k]
+    return BsiScale(s, cons)
+
+
+def bcd(fmap: SimplicialMap, k: Bound) -> list[cp.Constraint]:
+    """k-bounded conformal distortion: ``σmax(A_j) <= k σmin(A_j)`` (and ``det A_j > 0``).
+
+    Parameters
+    ----------
+    fmap : SimplicialMap
+    k : float or cvxpy.Parameter, >= 1
+
+    Returns
+    -------
+    list of cvxpy.Constraint
+    """
+    _check_k(k, "bcd")
+    return [fmap.sigma_max <= k * fmap.sigma_min]
+
+
+@dataclass
+class EqcProblem:
+    """Paper eq. 15 for a fixed ``k``: minimise ``τ`` s.t. ``σmax(A_j) <= k σmin(A_j) + τ``."""
+
+    k: cp.Parameter
+    tau: cp.Variable
+    constraints: list[cp.Constraint]
+
+    @property
+    def objective(self) -> cp.Minimize:
+        """``minimise τ``."""
+        return cp.Minimize(self.tau)
+
+
+def eqc(fmap: SimplicialMap, k0: float = 50.0) -> EqcProblem:
+    """The eqc feasibility problem with ``k`` a Parameter (reset by the outer loop, no rebuild).
+
+    Parameters
+    ----------
+    fmap : SimplicialMap
+    k0 : float
+        Initial conformal bound (the paper uses 50).
+
+    Returns
+    -------
+    EqcProblem
+    """
+    _check_k(k0, "eqc")
+    k = cp.Parameter(nonneg=True, value=float(k0), name="eqc_k")
+    tau = cp.Variable(name="eqc_tau")
+    return EqcProblem(k, tau, [fmap.sigma_max <= k * fmap.sigma_min + tau])
+
+
+def positions(fmap: SimplicialMap, vertices: ArrayLike, targets: ArrayLike | cp.Expression) -> list[cp.Constraint]:
+    """Hard positional constraints ``u_i = target_i``.
+
+    Parameters
+    ----------
+    fmap : SimplicialMap
+    vertices : array_like of int, shape (k,)
+    targets : array_like or cvxpy.Parameter, shape (k, d)
+
+    Returns
+    -------
+    list of cvxpy.Constraint
+    """
+    return [fmap.vertex_positions(vertices) == targets]
