@@ -1,0 +1,1 @@
+"""The paper's applications: deformation, extremal quasiconformal maps, parameterisation, ICP, rotations."""

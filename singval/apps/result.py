@@ -1,0 +1,79 @@
+"""What the mesh applications return: the final map, its certificate, and the iteration history."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from singval.metrics import Certificate
+
+__all__ = ["MapResult", "CERTIFIED", "BOUND_VIOLATED"]
+
+CERTIFIED = "certified"
+BOUND_VIOLATED = "bound_violated"
+
+
+@dataclass
+class MapResult:
+    """A certified simplicial map.
+
+    Attributes
+    ----------
+    app : str
+    V, T : ndarray, shapes (n, d), (m, d+1)
+        Rest mesh.
+    U : ndarray, shape (n, d)
+        Final vertex positions.
+    certificate : Certificate
+        From ``numpy.linalg.svd`` of the differentials of ``U`` (see :attr:`bounds`).
+    status : str
+        ``"certified"`` when every requested bound holds within ``certificate.rtol``
+        and no element is flipped, else ``"bound_violated"``.
+    objective : float
+        Final energy.
+    solver, solver_version : str
+    iterations : list of dict
+        One row per solve: ``phase``, ``objective``, ``max_distortion``, ``flips``, times, solver iterations
+        (and ``k`` for eqc).
+    extra : dict
+        App-specific facts (e.g. the eqc ``k`` sequence, the bsi scale).
+    per_element : dict of ndarray (m,)
+        Extra cell data for the output mesh (e.g. per-tet Dirichlet energy).
+    """
+
+    app: str
+    V: NDArray[np.float64]
+    T: NDArray[np.int64]
+    U: NDArray[np.float64]
+    certificate: Certificate
+    status: str
+    objective: float
+    solver: str
+    solver_version: str
+    iterations: list[dict] = field(default_factory=list)
+    extra: dict = field(default_factory=dict)
+    per_element: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    total_time: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """Whether the result is certified."""
+        return self.status == CERTIFIED
+
+    def summary(self) -> dict:
+        """JSON-ready summary (no arrays)."""
+        return {
+            "app": self.app,
+            "status": self.status,
+            "objective": self.objective,
+            "solver": self.solver,
+            "solver_version": self.solver_version,
+            "n_vertices": int(len(self.V)),
+            "n_elements": int(len(self.T)),
+            "iterations": len([r for r in self.iterations if r.get("phase") == "main"]),
+            "total_time": self.total_time,
+            "certificate": self.certificate.summary(),
+            "extra": self.extra,
+        }
