@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike
 
 from singval.errors import BoundError
 from singval.maps import SimplicialMap
+from singval.structure import FixedEntries, SingularValueBound, tag
 
 __all__ = ["bi", "bsi", "bcd", "eqc", "positions", "EqcProblem", "BsiScale"]
 
@@ -37,7 +38,8 @@ def bi(fmap: SimplicialMap, k: Bound) -> list[cp.Constraint]:
     """
     _check_k(k, "bi")
     inv = 1.0 / k if not isinstance(k, cp.Expression) else cp.inv_pos(k)
-    return [fmap.sigma_max <= k, fmap.sigma_min >= inv]
+    info = SingularValueBound("bi", fmap, k)
+    return [tag(fmap.sigma_max <= k, info), tag(fmap.sigma_min >= inv, info)]
 
 
 @dataclass
@@ -67,7 +69,8 @@ def bsi(fmap: SimplicialMap, k: Bound) -> BsiScale:
         cons = [fmap.sigma_max <= s * k, fmap.sigma_min >= s * cp.inv_pos(k)]
     else:
         cons = [fmap.sigma_max <= s * k, fmap.sigma_min >= s / k]
-    return BsiScale(s, cons)
+    info = SingularValueBound("bsi", fmap, k, scale=s)
+    return BsiScale(s, [tag(c, info) for c in cons])
 
 
 def bcd(fmap: SimplicialMap, k: Bound) -> list[cp.Constraint]:
@@ -83,7 +86,7 @@ def bcd(fmap: SimplicialMap, k: Bound) -> list[cp.Constraint]:
     list of cvxpy.Constraint
     """
     _check_k(k, "bcd")
-    return [fmap.sigma_max <= k * fmap.sigma_min]
+    return [tag(fmap.sigma_max <= k * fmap.sigma_min, SingularValueBound("bcd", fmap, k))]
 
 
 @dataclass
@@ -116,7 +119,8 @@ def eqc(fmap: SimplicialMap, k0: float = 50.0) -> EqcProblem:
     _check_k(k0, "eqc")
     k = cp.Parameter(nonneg=True, value=float(k0), name="eqc_k")
     tau = cp.Variable(name="eqc_tau")
-    return EqcProblem(k, tau, [fmap.sigma_max <= k * fmap.sigma_min + tau])
+    con = tag(fmap.sigma_max <= k * fmap.sigma_min + tau, SingularValueBound("eqc", fmap, k, tau=tau))
+    return EqcProblem(k, tau, [con])
 
 
 def positions(fmap: SimplicialMap, vertices: ArrayLike, targets: ArrayLike | cp.Expression) -> list[cp.Constraint]:
@@ -132,4 +136,12 @@ def positions(fmap: SimplicialMap, vertices: ArrayLike, targets: ArrayLike | cp.
     -------
     list of cvxpy.Constraint
     """
-    return [fmap.vertex_positions(vertices) == targets]
+    idx = np.asarray(vertices, dtype=np.int64).ravel()
+    cols = (idx[:, None] * fmap.d + np.arange(fmap.d)).ravel()
+    con = fmap.vertex_positions(idx) == targets
+
+    def values() -> np.ndarray:
+        t = targets.value if isinstance(targets, cp.Expression) else targets
+        return np.asarray(t, dtype=float).ravel()
+
+    return [tag(con, FixedEntries(fmap.x, cols, values))]

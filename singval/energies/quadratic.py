@@ -4,16 +4,23 @@ from __future__ import annotations
 
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike
 
 from singval.atoms.anchor import Anchor
 from singval.maps import SimplicialMap
+from singval.structure import QuadraticInX, tag
 
 __all__ = ["dirichlet", "arap", "aaap", "positional"]
 
 
 def _quad(x: cp.Variable, H) -> cp.Expression:
     return cp.quad_form(x, H, assume_PSD=True)
+
+
+def _tagged(expr: cp.Expression, info: QuadraticInX) -> cp.Expression:
+    """Tag ``expr`` behind a ``sum`` node: CVXPY flattens nested sums, which would drop a tag on one."""
+    return tag(cp.sum(expr), info)
 
 
 def dirichlet(fmap: SimplicialMap) -> cp.Expression:
@@ -27,7 +34,7 @@ def dirichlet(fmap: SimplicialMap) -> cp.Expression:
     -------
     cvxpy.Expression, shape ()
     """
-    return _quad(fmap.x, fmap.dirichlet_hessian)
+    return _tagged(_quad(fmap.x, fmap.dirichlet_hessian), QuadraticInX(fmap.x, fmap.dirichlet_hessian, name="dirichlet"))
 
 
 def arap(fmap: SimplicialMap, anchor: Anchor | None = None) -> cp.Expression:
@@ -49,7 +56,11 @@ def arap(fmap: SimplicialMap, anchor: Anchor | None = None) -> cp.Expression:
     R = fmap.anchor if anchor is None else anchor
     w = fmap.volume_weights
     linear = cp.multiply(w, cp.reshape(R, (R.size,), order="C")) @ (fmap.D @ fmap.x)
-    return _quad(fmap.x, fmap.dirichlet_hessian) - 2 * linear + fmap.d * float(fmap.volumes.sum())
+    const = fmap.d * float(fmap.volumes.sum())
+    expr = _quad(fmap.x, fmap.dirichlet_hessian) - 2 * linear + const
+    info = QuadraticInX(fmap.x, fmap.dirichlet_hessian, g=lambda: -2.0 * (fmap.D.T @ (w * R.value.ravel())),
+                        c=lambda: const, name="arap")
+    return _tagged(expr, info)
 
 
 def aaap(fmap: SimplicialMap) -> cp.Expression:
@@ -63,7 +74,7 @@ def aaap(fmap: SimplicialMap) -> cp.Expression:
     -------
     cvxpy.Expression, shape ()
     """
-    return _quad(fmap.x, fmap.aaap_hessian)
+    return _tagged(_quad(fmap.x, fmap.aaap_hessian), QuadraticInX(fmap.x, fmap.aaap_hessian, name="aaap"))
 
 
 def positional(fmap: SimplicialMap, vertices: ArrayLike, targets: ArrayLike | cp.Expression,
@@ -81,4 +92,21 @@ def positional(fmap: SimplicialMap, vertices: ArrayLike, targets: ArrayLike | cp
     -------
     cvxpy.Expression, shape ()
     """
-    return weight * cp.sum_squares(fmap.vertex_positions(vertices) - targets)
+    idx = np.asarray(vertices, dtype=np.int64).ravel()
+    cols = (idx[:, None] * fmap.d + np.arange(fmap.d)).ravel()
+    expr = weight * cp.sum_squares(fmap.vertex_positions(idx) - targets)
+
+    def target_values() -> np.ndarray:
+        t = targets.value if isinstance(targets, cp.Expression) else targets
+        return np.asarray(t, dtype=float).ravel()
+
+    H = sp.csr_matrix((np.full(cols.size, float(weight)), (cols, cols)), shape=(fmap.x.size, fmap.x.size))
+    g = lambda: _scatter(fmap.x.size, cols, -2.0 * weight * target_values())  # noqa: E731
+    c = lambda: float(weight * np.sum(target_values() ** 2))  # noqa: E731
+    return _tagged(expr, QuadraticInX(fmap.x, H, g=g, c=c, name="positional"))
+
+
+def _scatter(n: int, cols: np.ndarray, values: np.ndarray) -> np.ndarray:
+    out = np.zeros(n)
+    np.add.at(out, cols, values)
+    return out

@@ -27,6 +27,11 @@ PRESETS: dict[str, dict[str, dict[str, float | int]]] = {
         "default": {},
         "high": {"mosek_params": {"MSK_DPAR_INTPNT_CO_TOL_REL_GAP": 1e-10, "MSK_DPAR_INTPNT_CO_TOL_PFEAS": 1e-10}},
     },
+    "SINGVAL_ADMM": {
+        "low": {"eps_abs": 1e-5, "eps_rel": 1e-4, "eps_dual": 1e-3},
+        "default": {"eps_abs": 1e-6, "eps_rel": 1e-5, "eps_dual": 1e-4},
+        "high": {"eps_abs": 1e-8, "eps_rel": 1e-7, "eps_dual": 1e-6, "max_iters": 20_000},
+    },
     "CVXOPT": {
         "low": {"abstol": 1e-5, "reltol": 1e-5, "feastol": 1e-5},
         "default": {"abstol": 1e-7, "reltol": 1e-6, "feastol": 1e-7},
@@ -59,6 +64,7 @@ def preset_options(solver: str, preset: str) -> dict:
 #: preset: a first-order solver's objective is only accurate to about its eps.
 LOOP_TOL: dict[str, dict[str, float]] = {
     "SCS": {"low": 1e-3, "default": 1e-5, "high": 1e-7},
+    "SINGVAL_ADMM": {"low": 1e-4, "default": 1e-5, "high": 1e-7},
 }
 _DEFAULT_LOOP_TOL = {"low": 1e-4, "default": 1e-6, "high": 1e-8}
 

@@ -26,6 +26,10 @@ def register_backend(backend: Backend) -> None:
 def _known() -> dict[str, Backend]:
     for name in sdp_capable_cvxpy_solvers():
         _BACKENDS.setdefault(name, CvxpyBackend(name))
+    if "SINGVAL_ADMM" not in _BACKENDS:
+        from singval.solvers.admm import AdmmBackend
+
+        _BACKENDS["SINGVAL_ADMM"] = AdmmBackend()
     return _BACKENDS
 
 
