@@ -13,7 +13,7 @@ from singval.errors import BoundError
 from singval.maps import SimplicialMap
 from singval.structure import FixedEntries, SingularValueBound, tag
 
-__all__ = ["bi", "bsi", "bcd", "eqc", "positions", "EqcProblem", "BsiScale"]
+__all__ = ["bi", "bsi", "bcd", "eqc", "positions", "fix_coordinates", "EqcProblem", "BsiScale"]
 
 Bound = float | cp.Parameter
 
@@ -145,3 +145,34 @@ def positions(fmap: SimplicialMap, vertices: ArrayLike, targets: ArrayLike | cp.
         return np.asarray(t, dtype=float).ravel()
 
     return [tag(con, FixedEntries(fmap.x, cols, values))]
+
+
+def fix_coordinates(fmap: SimplicialMap, vertices: ArrayLike, axes: ArrayLike,
+                    values: ArrayLike | cp.Expression) -> list[cp.Constraint]:
+    """Hard constraints on single coordinates, ``u_i[a_i] = value_i`` (e.g. a vertex kept on a cube face).
+
+    Parameters
+    ----------
+    fmap : SimplicialMap
+    vertices : array_like of int, shape (k,)
+    axes : array_like of int, shape (k,)
+        The coordinate (0..d-1) fixed for each vertex.
+    values : array_like or cvxpy.Parameter, shape (k,)
+
+    Returns
+    -------
+    list of cvxpy.Constraint
+    """
+    idx = np.asarray(vertices, dtype=np.int64).ravel()
+    ax = np.asarray(axes, dtype=np.int64).ravel()
+    if idx.shape != ax.shape or (ax.size and (ax.min() < 0 or ax.max() >= fmap.d)):
+        raise BoundError(f"fix_coordinates: need one axis in 0..{fmap.d - 1} per vertex; got {ax.shape} axes "
+                         f"for {idx.shape} vertices.")
+    cols = idx * fmap.d + ax
+    con = fmap.x[cols] == values
+
+    def current() -> np.ndarray:
+        v = values.value if isinstance(values, cp.Expression) else values
+        return np.asarray(v, dtype=float).ravel()
+
+    return [tag(con, FixedEntries(fmap.x, cols, current))]
