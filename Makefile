@@ -19,7 +19,9 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python -m singval.demo
+	@$(BIN)/singval run configs/bar_arap_bcd.yaml --out demo-output --force; rc=$$?; \
+	if [ -d demo-output ]; then echo "demo outputs in $(CURDIR)/demo-output: result.json, mesh.vtu," \
+	  "convergence.png, distortion_hist.png, render.png, run.log"; fi; exit $$rc
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

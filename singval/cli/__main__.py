@@ -1,0 +1,5 @@
+"""``python -m singval.cli``."""
+
+from singval.cli.commands import main
+
+raise SystemExit(main())

@@ -1,0 +1,314 @@
+"""Run one config into one output folder: ``run_config(path) -> RunOutcome``.
+
+Exit codes (also the CLI's): 0 certified, 3 a bound is violated, 1 infeasible or solver failure,
+2 bad input (config, mesh, handles, solver name, existing folder). Bad input writes nothing; every
+other outcome writes a complete folder (staged, then renamed into place).
+"""
+
+from __future__ import annotations
+
+import logging
+import platform
+import time
+import traceback
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+
+from singval.config import RunConfigBase, config_dict, key_lines, load_config
+from singval.errors import ConfigError, InfeasibleError, SingvalError, SolverError
+from singval.runs.apps import get_runner
+from singval.runs.folder import StagedFolder, check_destination
+from singval.runs.outputs import write_failure_outputs, write_json
+from singval.runs.progress import Reporter
+
+__all__ = [
+    "BOUND_VIOLATED",
+    "CERTIFIED",
+    "EXIT_CODES",
+    "INFEASIBLE",
+    "INVALID",
+    "SOLVER_ERROR",
+    "RunOutcome",
+    "default_out_dir",
+    "run_config",
+]
+
+log = logging.getLogger(__name__)
+
+CERTIFIED = "certified"
+BOUND_VIOLATED = "bound_violated"
+INFEASIBLE = "infeasible"
+SOLVER_ERROR = "solver_error"
+#: Bad input: nothing was run or written.
+INVALID = "invalid"
+EXIT_CODES = {CERTIFIED: 0, BOUND_VIOLATED: 3, INFEASIBLE: 1, SOLVER_ERROR: 1, INVALID: 2}
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What a run ended with.
+
+    Attributes
+    ----------
+    status : str
+        ``certified``, ``bound_violated``, ``infeasible``, ``solver_error`` or ``invalid`` (bad input).
+    exit_code : int
+        0, 3, 1, 1, 2 respectively.
+    out_dir : Path or None
+        The run folder (None when nothing was written).
+    message : str
+        One line for the user.
+    name : str or None
+        The run's name.
+    summary : dict
+        The main facts of ``result.json`` (empty for bad input).
+    """
+
+    status: str
+    exit_code: int
+    out_dir: Path | None
+    message: str
+    name: str | None = None
+    summary: dict | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Certified."""
+        return self.exit_code == 0
+
+
+def default_out_dir(cfg: RunConfigBase) -> Path:
+    """``runs/<name>`` under the working directory."""
+    return Path("runs") / (cfg.name or cfg.app)
+
+
+def _invalid(message: str, name: str | None = None) -> RunOutcome:
+    return RunOutcome(status=INVALID, exit_code=EXIT_CODES[INVALID], out_dir=None, message=message, name=name)
+
+
+def _solver_check(cfg: RunConfigBase, source: str, lines: dict) -> None:
+    if cfg.solver.name is None:
+        return
+    from singval.solvers.registry import get_backend
+
+    try:
+        get_backend(cfg.solver.name)
+    except SolverError as exc:
+        line = lines.get(("solver", "name"), lines.get(("solver",)))
+        where = f"{source}:{line}" if line else source
+        raise ConfigError(f"{where}: solver.name: {exc}") from None
+
+
+def _solver_info(name: str | None) -> dict:
+    """Name and version of a solver known by name (version None when unknown)."""
+    version = None
+    if name:
+        from singval.solvers.registry import solver_version
+
+        try:
+            version = solver_version(name)
+        except SingvalError as exc:
+            log.debug("no version for solver %s: %s", name, exc)
+    return {"name": name, "version": version}
+
+
+def prepare_inputs(config: str | Path, overrides: Iterable[str] = ()) -> tuple[RunConfigBase, Any]:
+    """Validate a config and build its inputs (mesh, handles) without running anything.
+
+    Returns
+    -------
+    (config model, inputs)
+
+    Raises
+    ------
+    ConfigError
+        Naming file, line and key.
+    """
+    cfg = load_config(config, overrides=overrides)
+    lines = key_lines(config)
+    runner = get_runner(cfg.app)
+    if runner.check is not None:
+        runner.check(cfg, str(config), lines)
+    _solver_check(cfg, str(config), lines)
+    return cfg, runner.prepare(cfg, source=str(config), lines=lines)
+
+
+def _versions() -> dict:
+    import numpy
+
+    import singval
+
+    out = {"singval": singval.__version__, "python": platform.python_version(), "numpy": numpy.__version__}
+    try:
+        import cvxpy
+
+        out["cvxpy"] = cvxpy.__version__
+    except ImportError as exc:
+        log.debug("cvxpy version unknown: %s", exc)
+    return out
+
+
+def run_config(
+    config: str | Path | RunConfigBase,
+    *,
+    out: str | Path | None = None,
+    solver: str | None = None,
+    overrides: Iterable[str] = (),
+    force: bool = False,
+    console: Console | None = None,
+    quiet: bool = False,
+) -> RunOutcome:
+    """Run one config and write its output folder.
+
+    Parameters
+    ----------
+    config : path or config model
+        A YAML file (validated with :func:`singval.config.load_config`) or an already validated model.
+    out : path, optional
+        The run folder to create; default ``runs/<name>``.
+    solver : str, optional
+        Overrides ``solver.name``.
+    overrides : iterable of str
+        ``dotted.key=value`` settings (only with a path ``config``).
+    force : bool
+        Replace an existing run folder at ``out`` (once the new one is complete).
+    console : rich Console, optional
+        Where progress goes (default stderr).
+    quiet : bool
+        No progress output (``run.log`` is still written).
+
+    Returns
+    -------
+    RunOutcome
+        Bad input gives ``status="invalid"``, ``exit_code=2`` and writes nothing.
+
+    Notes
+    -----
+    Exceptions other than singval's (bugs, ``KeyboardInterrupt``) propagate, after the staging
+    folder is removed: no partial folder is ever left behind.
+    """
+    overrides = list(overrides)
+    if solver is not None:
+        overrides.append(f"solver.name={solver}")
+    if isinstance(config, RunConfigBase):
+        if overrides:
+            import yaml
+
+            from singval.config import parse_config
+
+            try:
+                config = parse_config(yaml.safe_dump(config_dict(config)), source=f"<{config.name or config.app}>",
+                                      overrides=overrides)
+            except ConfigError as exc:
+                return _invalid(str(exc), config.name)
+        cfg, source, lines = config, f"<{config.name or config.app}>", {}
+    else:
+        source = str(config)
+        try:
+            cfg = load_config(config, overrides=overrides)
+        except ConfigError as exc:
+            return _invalid(str(exc))
+        lines = key_lines(config)
+    name = cfg.name or cfg.app
+    try:
+        runner = get_runner(cfg.app)
+        if runner.check is not None:
+            runner.check(cfg, source, lines)
+        _solver_check(cfg, source, lines)
+        out_dir = Path(out) if out is not None else default_out_dir(cfg)
+        check_destination(out_dir, force)
+        inputs = runner.prepare(cfg, source=source, lines=lines)
+    except ConfigError as exc:
+        return _invalid(str(exc), name)
+
+    stage = StagedFolder(out_dir)
+    reporter: Reporter | None = None
+    committed = False
+    try:
+        reporter = Reporter(stage.path / "run.log", console=console, quiet=quiet)
+        started = time.time()
+        reporter.say(f"singval run {name} ({cfg.app}) -> {out_dir}")
+        if overrides:
+            reporter.say("overrides: " + ", ".join(overrides))
+        error: str | None = None
+        result = None
+        t0 = time.perf_counter()
+        with reporter.capture_warnings():
+            try:
+                result = runner.run(cfg, inputs, reporter)
+                status = None
+            except InfeasibleError as exc:
+                status, error = INFEASIBLE, str(exc)
+                extra_err = {"phase1_slack": exc.slack}
+            except SolverError as exc:
+                status, error = SOLVER_ERROR, str(exc)
+                extra_err = {"solver": exc.solver, "solver_status": exc.status}
+            except ConfigError as exc:
+                raise _BadInput(str(exc)) from None
+            except SingvalError as exc:
+                raise _BadInput(f"{source}: {type(exc).__name__}: {exc}") from None
+        wall = time.perf_counter() - t0
+        base: dict[str, Any] = {
+            "name": name,
+            "app": cfg.app,
+            "config_file": None if isinstance(config, RunConfigBase) else str(Path(config).resolve()),
+            "overrides": overrides,
+            "config": config_dict(cfg),
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(started)),
+            "versions": _versions(),
+            "host": {"machine": platform.machine(), "system": platform.system(), "node": platform.node()},
+        }
+        if result is not None:
+            fields = runner.write(result, cfg, inputs, stage.path)
+            status = fields.pop("status")
+            message = _success_message(status, fields)
+        else:
+            fields = write_failure_outputs(reporter.rows, cfg, stage.path, status)
+            fields["error"] = {"type": status, "message": error, **extra_err}
+            fields["solver"] = _solver_info(cfg.solver.name or extra_err.get("solver"))
+            message = f"{status}: {error}"
+        record = {**base, "status": status, "exit_code": EXIT_CODES[status], "message": message, **fields}
+        record["totals"] = {**record.get("totals", {}), "wall_time": wall}
+        record["warnings"] = list(reporter.warnings)
+        style = {CERTIFIED: "bold green", BOUND_VIOLATED: "bold red"}.get(status, "bold red")
+        reporter.say(message, style=style)
+        reporter.close()
+        reporter = None
+        write_json(stage.path / "result.json", record)
+        final = stage.commit(force)
+        committed = True
+    except _BadInput as exc:
+        return _invalid(str(exc), name)
+    except BaseException:
+        log.debug("run %s aborted:\n%s", name, traceback.format_exc())
+        raise
+    finally:
+        if reporter is not None:
+            reporter.close()
+        if not committed:
+            stage.discard()
+    summary = {k: record.get(k) for k in ("status", "objective", "iterations", "certificate", "solver", "totals")}
+    return RunOutcome(status=status, exit_code=EXIT_CODES[status], out_dir=final, message=message, name=name,
+                      summary=summary)
+
+
+class _BadInput(Exception):
+    """Bad input found while the app ran (before any result): nothing is written."""
+
+
+def _success_message(status: str, fields: dict) -> str:
+    c = fields.get("certificate") or {}
+    facts = (f"max distortion {c.get('max_distortion', float('nan')):.7g}, flips {c.get('flips')}, "
+             f"σ in [{c.get('min_sigma_min', float('nan')):.4g}, {c.get('max_sigma_max', float('nan')):.4g}], "
+             f"{fields.get('iterations')} iterations")
+    if status == CERTIFIED:
+        if not fields.get("bounded", True):
+            return f"done, no bound requested (nothing to certify): {facts}"
+        return f"certified: {facts}"
+    worst = c.get("worst_violation")
+    return (f"BOUND VIOLATED: {facts}; worst violation {worst:.3g} (rtol {c.get('rtol')})"
+            + ("; " + "; ".join(fields.get("notes") or []) if fields.get("notes") else ""))
