@@ -31,11 +31,14 @@ class InfeasibleError(SingvalError):
     ----------
     slack : float
         The smallest total slack phase-I reached (0 would be feasible).
+    solver : str or None
+        The solver that found the problem infeasible.
     """
 
-    def __init__(self, message: str, slack: float | None = None) -> None:
+    def __init__(self, message: str, slack: float | None = None, solver: str | None = None) -> None:
         super().__init__(message)
         self.slack = slack
+        self.solver = solver
 
 
 class SolverError(SingvalError):

@@ -105,6 +105,7 @@ def deform(
     init: Init | ArrayLike = "rest",
     soft_handles: float | None = None,
     solver: str | None = None,
+    solver_options: dict | None = None,
     max_iters: int = 50,
     tol: float | None = None,
     tolerance: str = "default",
@@ -129,7 +130,7 @@ def deform(
         Starting map; the anchors start at its polar rotations.
     soft_handles : float, optional
         Weight of a positional energy replacing the hard handle constraints.
-    solver, max_iters, tol, tolerance, phase1
+    solver, solver_options, max_iters, tol, tolerance, phase1
         Passed to :func:`singval.solve`.
     rtol : float
         Relative tolerance of the certificate.
@@ -162,7 +163,7 @@ def deform(
             cons = cons + positions(fmap, idx, tgt)
     prob = cp.Problem(cp.Minimize(objective), cons)
     res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance, phase1=phase1,
-                callback=log)
+                callback=log, solver_options=solver_options)
     cert = certify_map(fmap, specs, rtol=rtol)
     status = CERTIFIED if cert.ok and (not specs or cert.flips == 0) else BOUND_VIOLATED
     extra = {"energy": energy, "constraints": [{"type": c, "k": v} for c, v in specs],

@@ -37,6 +37,7 @@ def extremal_quasiconformal(
     early_reset: bool = True,
     init: Init | ArrayLike = "rest",
     solver: str | None = None,
+    solver_options: dict | None = None,
     tol: float | None = None,
     tolerance: str = "default",
     rtol: float = 1e-4,
@@ -72,7 +73,7 @@ def extremal_quasiconformal(
         Stop when ``k`` decreases by at most this.
     max_outer : int
         Most ``k`` steps.
-    max_iters, solver, tol, tolerance
+    max_iters, solver, solver_options, tol, tolerance
         Passed to :func:`singval.solve` for each ``k`` step.
     energy_budget : float
         Allowed Dirichlet energy as a multiple (> 1) of the least one meeting the handles.
@@ -124,7 +125,7 @@ def extremal_quasiconformal(
     for step in range(max_outer):
         k = float(prob_eqc.k.value)
         log.fixed = {"k": k, "outer": step}
-        res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance, callback=log)
+        res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance, callback=log, solver_options=solver_options)
         tau = float(prob_eqc.tau.value)
         tau_history.append(tau)
         cert = certify_map(fmap, [])

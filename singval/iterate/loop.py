@@ -40,6 +40,16 @@ def _n_cones(rewriter: Rewriter) -> int:
     return int(sum(np.prod(a.args[0].shape[:-2], dtype=int) for a in rewriter.atoms))
 
 
+def _admm_supports(problem: cp.Problem) -> bool:
+    from singval.solvers.admm.extract import extract
+
+    try:
+        extract(problem)
+    except SolverError:
+        return False
+    return True
+
+
 def _anchored_values(rewriter: Rewriter) -> dict[int, np.ndarray]:
     values = {}
     for anchor in rewriter.anchors:
@@ -120,10 +130,13 @@ class _Loop:
         self.step_tol = step_tol
         self.records: list[IterationRecord] = []
         self.stop_requested = False
+        self.solver_name = ""
         self.prev_values: dict[int, np.ndarray] | None = _anchored_values(rewriter)
 
-    def one(self, phase: str, index: int) -> tuple[StepInfo, IterationRecord]:
+    def one(self, phase: str, index: int, first_main: bool = False) -> tuple[StepInfo, IterationRecord]:
         info = self.session.solve(phase1=(phase == "phase1"))
+        if first_main and info.status in _INFEASIBLE:
+            phase = "start"  # an infeasible first solve: the loop goes to phase-I
         t0 = time.perf_counter()
         step = None
         if info.status in _OK:
@@ -153,7 +166,7 @@ def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
     """Minimise the σmin slacks with re-anchoring until they vanish; return the slack reached."""
     if not loop.rewriter.slacks and not any(isinstance(a, SigmaMin) for a in loop.rewriter.atoms):
         raise InfeasibleError("The problem is infeasible and has no sigma_min terms to relax: "
-                              "check the other constraints (bounds, positions).", slack=None)
+                              "check the other constraints (bounds, positions).", slack=None, solver=loop.solver_name)
     best = np.inf
     prev = None
     for it in range(max_iters):
@@ -161,7 +174,7 @@ def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
         if info.status not in _OK:
             raise InfeasibleError(
                 f"Phase-I failed (solver status {info.status!r}): the constraints other than sigma_min bounds "
-                "cannot be met together.", slack=None if not np.isfinite(best) else best)
+                "cannot be met together.", slack=None if not np.isfinite(best) else best, solver=loop.solver_name)
         best = min(best, info.objective)
         if info.objective <= slack_tol:
             return info.objective
@@ -170,7 +183,8 @@ def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
         prev = info.objective
     raise InfeasibleError(
         f"Phase-I stopped at total slack {best:.3g} > {slack_tol:g}: no anchors found that make the "
-        "sigma_min bounds feasible; loosen the bounds or start from a better map.", slack=float(best))
+        "sigma_min bounds feasible; loosen the bounds or start from a better map.", slack=float(best),
+        solver=loop.solver_name)
 
 
 def solve(
@@ -260,7 +274,7 @@ def solve(
     if anchor_mode == "auto":
         anchor_mode = "parameter" if rewriter.n_anchor_matrices <= PARAMETER_MODE_MAX_ANCHORS else "constant"
     rewriter.anchor_mode = anchor_mode
-    name = (solver or default_solver(_n_cones(rewriter))).upper()
+    name = (solver or default_solver(_n_cones(rewriter), admm_ok=_admm_supports(problem))).upper()
     backend = get_backend(name)
     rewriter.objective_scale = float(backend.objective_scale(_n_cones(rewriter))
                                      if objective_scale == "auto" else objective_scale)
@@ -273,6 +287,7 @@ def solve(
         phase1_tol = tol * max(1, n_slack)
     session = backend.session(rewriter, options, warm_start=warm_start, verbose=verbose)
     loop = _Loop(problem, rewriter, session, callback, max_iters, tol, step_tol)
+    loop.solver_name = name
     has_min = any(isinstance(a, SigmaMin) for a in rewriter.atoms)
 
     slack = None
@@ -285,14 +300,13 @@ def solve(
     monotone = True
     index = 0
     while index < max_iters:
-        info, rec = loop.one("main", index)
+        info, rec = loop.one("main", index, first_main=good is None)
         if info.status in _INFEASIBLE and good is None:
-            rec.phase = "start"
             if phase1 == "never" or not has_min or slack is not None:
                 raise InfeasibleError(
                     f"The convex problem is {info.status} with the initial anchors"
                     + ("" if has_min else " (and has no sigma_min terms to relax)")
-                    + "; use phase1='auto' or start from a feasible map.", slack=slack)
+                    + "; use phase1='auto' or start from a feasible map.", slack=slack, solver=name)
             slack = _phase1(loop, phase1_max_iters, phase1_tol)
             continue  # retry the main problem from the repaired anchors
         if info.status not in _OK:

@@ -13,8 +13,10 @@ __all__ = ["register_backend", "get_backend", "usable_solvers", "unusable_solver
 
 _BACKENDS: dict[str, Backend] = {}
 
-#: Above this many singular-value cones SCS is the default, below it Clarabel.
-DEFAULT_CLARABEL_MAX_CONES = 1_000
+#: Up to this many singular-value matrices Clarabel is the default; above it SINGVAL_ADMM when the
+#: problem has its structure, else SCS. Measured on the bcd bar (benchmarks/bench_core.py): at 2,016
+#: tets (4,032 matrices) Clarabel 3.0 s per iteration, SCS 9.5 s, SINGVAL_ADMM 1.5 s.
+DEFAULT_CLARABEL_MAX_CONES = 20_000
 
 
 def register_backend(backend: Backend) -> None:
@@ -78,14 +80,17 @@ def solver_version(name: str) -> str:
     return get_backend(name).version()
 
 
-def default_solver(n_cones: int) -> str:
-    """The default backend for a problem with ``n_cones`` singular-value cones.
+def default_solver(n_cones: int, admm_ok: bool = False) -> str:
+    """The default backend for a problem with ``n_cones`` singular-value matrices.
 
-    Clarabel (interior point, accurate) for small problems, SCS (first order,
-    scales) above :data:`DEFAULT_CLARABEL_MAX_CONES`; whichever is usable.
+    Clarabel (interior point, accurate) up to :data:`DEFAULT_CLARABEL_MAX_CONES`; above it
+    SINGVAL_ADMM when ``admm_ok`` (the problem has its structure), else SCS; whichever is usable.
     """
     usable = usable_solvers()
-    order = ["CLARABEL", "SCS"] if n_cones <= DEFAULT_CLARABEL_MAX_CONES else ["SCS", "CLARABEL"]
+    if n_cones <= DEFAULT_CLARABEL_MAX_CONES:
+        order = ["CLARABEL", "SCS"]
+    else:
+        order = (["SINGVAL_ADMM"] if admm_ok else []) + ["SCS", "CLARABEL"]
     for name in order + usable:
         if name in usable:
             return name
