@@ -78,8 +78,9 @@ def extremal_quasiconformal(
     energy_budget : float
         Allowed Dirichlet energy as a multiple (> 1) of the least one meeting the handles.
     early_reset : bool
-        Reset ``k`` as soon as a solve reaches ``τ < 0`` (the paper's rule) instead of
-        running each ``k`` step's loop to convergence.
+        Reset ``k`` as soon as a solve's map is certified (SVD, no flips) below ``k`` — with an
+        exact solver that is the paper's ``τ < 0`` — instead of running each ``k`` step's loop
+        to convergence.
     init : {"rest", "aaap", "arap"} or array (n, d)
     rtol : float
         Certificate tolerance.
@@ -120,22 +121,28 @@ def extremal_quasiconformal(
     best_U, best_k = None, np.inf
     res = None
     if early_reset:
-        log.stop_when = lambda row: row.get("phase") == "main" and prob_eqc.tau.value is not None \
-            and float(prob_eqc.tau.value) < 0
+        # the certificate decides: reset k as soon as a solve's map is certified below k
+        # (with exact solves this is the paper's "tau < 0"; inexact first-order solves may
+        # reach it with tau slightly off)
+        log.stop_when = lambda row: row.get("phase") == "main" and row.get("flips", 1) == 0 \
+            and row.get("max_distortion", np.inf) < float(prob_eqc.k.value) * (1 - 1e-9)
     for step in range(max_outer):
         k = float(prob_eqc.k.value)
         log.fixed = {"k": k, "outer": step}
-        res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance, callback=log, solver_options=solver_options)
+        res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance, callback=log,
+                    solver_options=solver_options)
         tau = float(prob_eqc.tau.value)
         tau_history.append(tau)
         cert = certify_map(fmap, [])
         cond = float(cert.distortion.max()) if cert.flips == 0 else np.inf
         if cond < best_k:
             best_k, best_U = cond, fmap.U.copy()
-        if not np.isfinite(cond) or (tau >= 0 and step == 0 and cond >= k):
+        if step == 0 and not cond < k:
             raise InfeasibleError(f"eqc: no orientation-preserving map with distortion below k0 = {k0:g} found "
                                   f"(tau = {tau:.3g}, distortion {cond:.3g}); raise k0 or start from a better map.",
                                   slack=tau)
+        if not cond < k:
+            break  # no certified progress at this k: converged
         k_history.append(cond)
         if k - cond <= k_tol:
             break

@@ -67,6 +67,10 @@ class AdmmOptions:
         Before stopping, the map ``A = D x`` itself is checked against the (untightened)
         bound by SVD; while its relative violation exceeds this, the primal tolerance is
         divided by 4 (at most three times) and the iteration goes on.
+    eqc_max_iters : int
+        Iterations per solve for eqc. An eqc step needs no exact ``τ``: the caller certifies
+        each map's distortion by SVD and lowers ``k`` to it; the ADMM state carries over to the
+        next call, so capped solves interleave re-anchoring with ADMM progress.
     """
 
     eps_abs: float = 1e-6
@@ -81,6 +85,7 @@ class AdmmOptions:
     min_iters: int = 5
     check_every: int = 5
     certify_tol: float = 2e-5
+    eqc_max_iters: int = 400
 
 
 class _Factor:
@@ -279,7 +284,8 @@ class AdmmSolver:
         tau_prev = np.inf
         status = "optimal_inaccurate"
         r_pri = r_dual = np.inf
-        for it in range(1, opt.max_iters + 1):
+        max_iters = opt.eqc_max_iters if self.kind == "eqc" else opt.max_iters
+        for it in range(1, max_iters + 1):
             # x-update
             V = (self.Z1 - self.U1) + (self.Z2 - self.U2)
             if self.Z3 is not None:
@@ -312,7 +318,7 @@ class AdmmSolver:
                 Z3_old = self.Z3
                 self.Z3 = project_ball(A3 + self.U3, self.w, budget)
                 self.U3 += A3 - self.Z3
-            if it % opt.check_every and it < opt.max_iters:
+            if it % opt.check_every and it < max_iters:
                 continue
             dZ = (self.Z1 - Z1_old) + (self.Z2 - Z2_old)
             Usum = self.U1 + self.U2
