@@ -377,7 +377,7 @@ class AdmmSolver:
         objective = float(sum(c * (x @ (t.H @ x) + t.linear() @ x + t.constant()) for c, t in self.p.terms))
         if bound.tau is not None:
             objective += self.p.tau_in_objective * float(self.theta[1])
-        if status != "optimal" and r_pri > 1e-2 * max(1.0, float(np.abs(A).max())):
-            status = "infeasible_inaccurate"
+        if status != "optimal" and self.kind != "eqc" and r_pri > 1e-2 * max(1.0, float(np.abs(A).max())):
+            status = "infeasible_inaccurate"  # (eqc is always feasible: τ is free)
         return {"status": status, "objective": objective, "iterations": it, "time": time.perf_counter() - t0,
                 "primal_residual": r_pri, "dual_residual": r_dual, "rho": self.rho}
