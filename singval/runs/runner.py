@@ -302,6 +302,11 @@ class _BadInput(Exception):
 
 def _success_message(status: str, fields: dict) -> str:
     c = fields.get("certificate") or {}
+    notes = "; " + "; ".join(fields["notes"]) if fields.get("notes") else ""
+    if fields.get("headline"):  # apps without a mesh state their own facts
+        if status == CERTIFIED:
+            return f"certified: {fields['headline']}"
+        return f"BOUND VIOLATED: {fields['headline']}{notes}"
     facts = (f"max distortion {c.get('max_distortion', float('nan')):.7g}, flips {c.get('flips')}, "
              f"σ in [{c.get('min_sigma_min', float('nan')):.4g}, {c.get('max_sigma_max', float('nan')):.4g}], "
              f"{fields.get('iterations')} iterations")
@@ -310,5 +315,4 @@ def _success_message(status: str, fields: dict) -> str:
             return f"done, no bound requested (nothing to certify): {facts}"
         return f"certified: {facts}"
     worst = c.get("worst_violation")
-    return (f"BOUND VIOLATED: {facts}; worst violation {worst:.3g} (rtol {c.get('rtol')})"
-            + ("; " + "; ".join(fields.get("notes") or []) if fields.get("notes") else ""))
+    return f"BOUND VIOLATED: {facts}; worst violation {worst:.3g} (rtol {c.get('rtol')}){notes}"
