@@ -120,3 +120,25 @@ def test_unsupported_terms_are_named():
     prob = cp.Problem(cp.Minimize(arap(fmap)), bcd(fmap, 2.0) + positions(fmap, idx, V[idx]))
     res = sv.solve(prob, solver="SINGVAL_ADMM")  # the supported structure solves
     assert res.solver == "SINGVAL_ADMM"
+
+
+@pytest.mark.skipif(not __import__("singval.solvers.admm.kernels", fromlist=["AVAILABLE"]).AVAILABLE,
+                    reason="numba not installed")
+@pytest.mark.parametrize("fixed", [False, True])
+def test_numba_kernels_equal_the_numpy_projections(fixed):
+    from singval.solvers.admm import kernels
+
+    rng = np.random.default_rng(7)
+    m = 300
+    Y = rng.standard_normal((m, 3, 3))
+    t = rng.uniform(-0.5, 3.0, m)
+    s = rng.uniform(-1.0, 1.5, m)
+    R = Rotation.random(m, random_state=8).as_matrix()
+    Z1, t1 = project_sigma_max_epigraph(Y, t, fixed_t=fixed)
+    Z2, t2 = kernels.project_sigma_max_epigraph3(Y, t, fixed)
+    np.testing.assert_allclose(Z2, Z1, atol=1e-12)
+    np.testing.assert_allclose(t2, t1, atol=1e-12)
+    Z1, s1 = project_anchored_min(Y, s, R, fixed_s=fixed)
+    Z2, s2 = kernels.project_anchored_min3(Y, s, R, fixed)
+    np.testing.assert_allclose(Z2, Z1, atol=1e-12)
+    np.testing.assert_allclose(s2, s1, atol=1e-12)

@@ -31,6 +31,7 @@ import scipy.sparse.linalg as spla
 
 from singval.errors import SolverError
 from singval.solvers.admm.extract import StructuredProblem
+from singval.solvers.admm import kernels
 from singval.solvers.admm.projections import project_anchored_min, project_ball, project_sigma_max_epigraph
 
 __all__ = ["AdmmOptions", "AdmmSolver"]
@@ -67,6 +68,8 @@ class AdmmOptions:
         Before stopping, the map ``A = D x`` itself is checked against the (untightened)
         bound by SVD; while its relative violation exceeds this, the primal tolerance is
         divided by 4 (at most three times) and the iteration goes on.
+    numba : bool
+        Use the numba kernels (:mod:`.kernels`) for 3×3 projections when numba is installed.
     eqc_max_iters : int
         Iterations per solve for eqc. An eqc step needs no exact ``τ``: the caller certifies
         each map's distortion by SVD and lowers ``k`` to it; the ADMM state carries over to the
@@ -86,6 +89,7 @@ class AdmmOptions:
     check_every: int = 5
     certify_tol: float = 2e-5
     eqc_max_iters: int = 400
+    numba: bool = True
 
 
 class _Factor:
@@ -285,6 +289,7 @@ class AdmmSolver:
         status = "optimal_inaccurate"
         r_pri = r_dual = np.inf
         max_iters = opt.eqc_max_iters if self.kind == "eqc" else opt.max_iters
+        use_kernels = kernels.AVAILABLE and d == 3 and opt.numba
         for it in range(1, max_iters + 1):
             # x-update
             V = (self.Z1 - self.U1) + (self.Z2 - self.U2)
@@ -304,8 +309,12 @@ class AdmmSolver:
             s2 = alpha * t2 + (1 - alpha) * self.T2
             Z1_old, Z2_old = self.Z1, self.Z2
             # z-update (projections)
-            self.Z1, self.T1 = project_sigma_max_epigraph(A1 + self.U1, s1 + self.u1, fixed_t=fixed_bounds)
-            self.Z2, self.T2 = project_anchored_min(A2 + self.U2, s2 + self.u2, R, fixed_s=fixed_bounds)
+            if use_kernels:
+                self.Z1, self.T1 = kernels.project_sigma_max_epigraph3(A1 + self.U1, s1 + self.u1, fixed_bounds)
+                self.Z2, self.T2 = kernels.project_anchored_min3(A2 + self.U2, s2 + self.u2, R, fixed_bounds)
+            else:
+                self.Z1, self.T1 = project_sigma_max_epigraph(A1 + self.U1, s1 + self.u1, fixed_t=fixed_bounds)
+                self.Z2, self.T2 = project_anchored_min(A2 + self.U2, s2 + self.u2, R, fixed_s=fixed_bounds)
             if fixed_bounds:
                 self.T1, self.T2 = t1.copy(), t2.copy()
             # dual update

@@ -1,0 +1,231 @@
+"""numba kernels for the ADMM's per-element projections (3×3), parallel over elements.
+
+Same mathematics as :mod:`singval.solvers.admm.projections` (which stays the reference and the
+fallback when numba is missing or for d = 2): for each element a cyclic Jacobi eigen-solver on a
+symmetric 3×3 matrix, the sort-based epigraph/hypograph projection of the eigen/singular values, and
+the reconstruction — in one pass without numpy temporaries, using every core.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    import numba as nb
+except ImportError:  # pragma: no cover - numba is a dependency; this keeps a broken install usable
+    nb = None
+
+__all__ = ["AVAILABLE", "PARALLEL_MIN_ELEMENTS", "project_sigma_max_epigraph3", "project_anchored_min3"]
+
+#: Below this many elements the serial kernels are used: thread start-up costs more than it saves
+#: (measured: the parallel kernels took 7 ms per call at 2,784 tets on a busy 2-core machine).
+PARALLEL_MIN_ELEMENTS = 20_000
+
+AVAILABLE = nb is not None
+
+if AVAILABLE:
+
+    @nb.njit(cache=True, inline="always")
+    def _jacobi3(a, v):
+        """Diagonalise the symmetric 3×3 ``a`` in place; eigenvectors into the columns of ``v``."""
+        for i in range(3):
+            for j in range(3):
+                v[i, j] = 1.0 if i == j else 0.0
+        for _ in range(16):
+            off = a[0, 1] * a[0, 1] + a[0, 2] * a[0, 2] + a[1, 2] * a[1, 2]
+            scale = a[0, 0] * a[0, 0] + a[1, 1] * a[1, 1] + a[2, 2] * a[2, 2]
+            if off <= 1e-32 * scale or off == 0.0:
+                return
+            for p in range(2):
+                for q in range(p + 1, 3):
+                    apq = a[p, q]
+                    if apq == 0.0:
+                        continue
+                    theta = (a[q, q] - a[p, p]) / (2.0 * apq)
+                    t = (1.0 if theta >= 0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
+                    c = 1.0 / np.sqrt(t * t + 1.0)
+                    s = t * c
+                    for k in range(3):
+                        akp = a[k, p]
+                        akq = a[k, q]
+                        a[k, p] = c * akp - s * akq
+                        a[k, q] = s * akp + c * akq
+                    for k in range(3):
+                        apk = a[p, k]
+                        aqk = a[q, k]
+                        a[p, k] = c * apk - s * aqk
+                        a[q, k] = s * apk + c * aqk
+                    for k in range(3):
+                        vkp = v[k, p]
+                        vkq = v[k, q]
+                        v[k, p] = c * vkp - s * vkq
+                        v[k, q] = s * vkp + c * vkq
+
+    @nb.njit(cache=True, inline="always")
+    def _pd3(s00, s01, s02, s11, s12, s22):
+        if s00 <= 0.0:
+            return False
+        m2 = s00 * s11 - s01 * s01
+        if m2 <= 0.0:
+            return False
+        det = s00 * (s11 * s22 - s12 * s12) - s01 * (s01 * s22 - s12 * s02) + s02 * (s01 * s12 - s11 * s02)
+        return det > 0.0
+
+    @nb.njit(cache=True, inline="always")
+    def _order3_desc(l0, l1, l2, out):
+        """Indices of (l0, l1, l2) in descending order into ``out`` (no allocation)."""
+        i0, i1, i2 = 0, 1, 2
+        v0, v1, v2 = l0, l1, l2
+        if v0 < v1:
+            i0, i1 = i1, i0
+            v0, v1 = v1, v0
+        if v1 < v2:
+            i1, i2 = i2, i1
+            v1, v2 = v2, v1
+        if v0 < v1:
+            i0, i1 = i1, i0
+            v0, v1 = v1, v0
+        out[0] = i0
+        out[1] = i1
+        out[2] = i2
+
+    def _sigma_max_body(Y, t, fixed_t):
+        m = Y.shape[0]
+        Z = Y.copy()
+        tout = t.copy()
+        nchunks = max(1, min(m, 64))
+        for ch in nb.prange(nchunks):
+            lo = ch * m // nchunks
+            hi = (ch + 1) * m // nchunks
+            g = np.empty((3, 3))
+            v = np.empty((3, 3))
+            W = np.empty((3, 3))
+            sv = np.empty(3)
+            order = np.empty(3, dtype=np.int64)
+            for j in range(lo, hi):
+                tj = t[j]
+                tt = tj if tj > 0.0 else 0.0
+                for a in range(3):
+                    for b in range(3):
+                        acc = 0.0
+                        for c in range(3):
+                            acc += Y[j, c, a] * Y[j, c, b]
+                        g[a, b] = acc
+                if tj > 0.0 and _pd3(tt * tt - g[0, 0], -g[0, 1], -g[0, 2], tt * tt - g[1, 1], -g[1, 2],
+                                     tt * tt - g[2, 2]):
+                    continue
+                _jacobi3(g, v)
+                _order3_desc(g[0, 0], g[1, 1], g[2, 2], order)
+                for i in range(3):
+                    x = g[order[i], order[i]]
+                    sv[i] = np.sqrt(x) if x > 0.0 else 0.0
+                if fixed_t:
+                    tp = tt
+                else:
+                    tp = tj
+                    csum = 0.0
+                    for i in range(3):
+                        csum += sv[i]
+                        cand = (tj + csum) / (i + 2)
+                        nxt = sv[i + 1] if i < 2 else -np.inf
+                        if sv[i] > cand and cand >= nxt:
+                            tp = cand
+                            break
+                    if tp < 0.0:
+                        tp = 0.0
+                    tout[j] = tp
+                for a in range(3):
+                    for b in range(3):
+                        W[a, b] = 0.0
+                for i in range(3):
+                    s_i = sv[i]
+                    r = tp / s_i if (s_i > tp and s_i > 0.0) else 1.0
+                    col = order[i]
+                    for a in range(3):
+                        for b in range(3):
+                            W[a, b] += r * v[a, col] * v[b, col]
+                for a in range(3):
+                    for b in range(3):
+                        acc = 0.0
+                        for c in range(3):
+                            acc += Y[j, a, c] * W[c, b]
+                        Z[j, a, b] = acc
+        return Z, tout
+
+    def _anchored_min_body(Y, s, R, fixed_s):
+        m = Y.shape[0]
+        Z = Y.copy()
+        sout = s.copy()
+        nchunks = max(1, min(m, 64))
+        for ch in nb.prange(nchunks):
+            lo = ch * m // nchunks
+            hi = (ch + 1) * m // nchunks
+            B = np.empty((3, 3))
+            E = np.empty((3, 3))
+            P = np.empty((3, 3))
+            M = np.empty((3, 3))
+            ls = np.empty(3)
+            order = np.empty(3, dtype=np.int64)
+            for j in range(lo, hi):
+                for a in range(3):
+                    for b in range(3):
+                        acc = 0.0
+                        for c in range(3):
+                            acc += R[j, c, a] * Y[j, c, b]
+                        B[a, b] = acc
+                sj = s[j]
+                for a in range(3):
+                    for b in range(3):
+                        E[a, b] = 0.5 * (B[a, b] + B[b, a])
+                if _pd3(E[0, 0] - sj, E[0, 1], E[0, 2], E[1, 1] - sj, E[1, 2], E[2, 2] - sj):
+                    continue
+                _jacobi3(E, P)
+                _order3_desc(-E[0, 0], -E[1, 1], -E[2, 2], order)  # ascending eigenvalues
+                for i in range(3):
+                    ls[i] = E[order[i], order[i]]
+                if fixed_s:
+                    sp = sj
+                else:
+                    sp = sj
+                    csum = 0.0
+                    for i in range(3):
+                        csum += ls[i]
+                        cand = (sj + csum) / (i + 2)
+                        nxt = ls[i + 1] if i < 2 else np.inf
+                        if ls[i] < cand and cand <= nxt:
+                            sp = cand
+                            break
+                    sout[j] = sp
+                for a in range(3):
+                    for b in range(3):
+                        M[a, b] = 0.5 * (B[a, b] - B[b, a])  # the skew part is kept
+                for i in range(3):
+                    li = ls[i] if ls[i] > sp else sp
+                    col = order[i]
+                    for a in range(3):
+                        for b in range(3):
+                            M[a, b] += li * P[a, col] * P[b, col]
+                for a in range(3):
+                    for b in range(3):
+                        acc = 0.0
+                        for c in range(3):
+                            acc += R[j, a, c] * M[c, b]
+                        Z[j, a, b] = acc
+        return Z, sout
+
+    _sigma_max_par = nb.njit(cache=True, parallel=True)(_sigma_max_body)
+    _sigma_max_ser = nb.njit(cache=True, parallel=False)(_sigma_max_body)
+    _anchored_min_par = nb.njit(cache=True, parallel=True)(_anchored_min_body)
+    _anchored_min_ser = nb.njit(cache=True, parallel=False)(_anchored_min_body)
+
+
+def project_sigma_max_epigraph3(Y: np.ndarray, t: np.ndarray, fixed_t: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Projection onto ``{σmax(Z) <= t}`` for (m, 3, 3) stacks (see :func:`.projections.project_sigma_max_epigraph`)."""
+    fn = _sigma_max_par if len(Y) >= PARALLEL_MIN_ELEMENTS else _sigma_max_ser
+    return fn(Y, t, fixed_t)
+
+
+def project_anchored_min3(Y: np.ndarray, s: np.ndarray, R: np.ndarray, fixed_s: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Projection onto ``{λmin(sym(Rᵀ Z)) >= s}`` for (m, 3, 3) stacks (see :func:`.projections.project_anchored_min`)."""
+    fn = _anchored_min_par if len(Y) >= PARALLEL_MIN_ELEMENTS else _anchored_min_ser
+    return fn(Y, s, R, fixed_s)
