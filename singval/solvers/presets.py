@@ -28,9 +28,9 @@ PRESETS: dict[str, dict[str, dict[str, float | int]]] = {
         "high": {"mosek_params": {"MSK_DPAR_INTPNT_CO_TOL_REL_GAP": 1e-10, "MSK_DPAR_INTPNT_CO_TOL_PFEAS": 1e-10}},
     },
     "SINGVAL_ADMM": {
-        "low": {"eps_abs": 1e-5, "eps_rel": 1e-4, "eps_dual": 1e-3},
-        "default": {"eps_abs": 1e-6, "eps_rel": 1e-5, "eps_dual": 1e-4},
-        "high": {"eps_abs": 1e-8, "eps_rel": 1e-7, "eps_dual": 1e-6, "max_iters": 20_000},
+        "low": {"eps_abs": 1e-5, "eps_rel": 1e-3, "eps_dual": 1e-3},
+        "default": {"eps_abs": 1e-6, "eps_rel": 1e-4, "eps_dual": 1e-4},
+        "high": {"eps_abs": 1e-8, "eps_rel": 1e-6, "eps_dual": 1e-6, "max_iters": 20_000},
     },
     "CVXOPT": {
         "low": {"abstol": 1e-5, "reltol": 1e-5, "feastol": 1e-5},

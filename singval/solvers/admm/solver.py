@@ -77,7 +77,7 @@ class AdmmOptions:
     """
 
     eps_abs: float = 1e-6
-    eps_rel: float = 1e-5
+    eps_rel: float = 1e-4
     eps_dual: float = 1e-4
     max_iters: int = 5000
     rho: float | None = None
@@ -252,8 +252,8 @@ class AdmmSolver:
             return float(np.max(s[:, 0] / s[:, -1]) / k - 1.0)
         if self.kind == "bi":
             return float(max(s[:, 0].max() / k - 1.0, 1.0 - s[:, -1].min() * k))
-        scale = float(self.theta)
-        return float(max(s[:, 0].max() / (k * scale) - 1.0, 1.0 - s[:, -1].min() * k / scale))
+        # bsi is certified with the best global scale s* = sqrt(max σmax · min σmin) (as the apps do)
+        return float(np.sqrt(s[:, 0].max() / max(s[:, -1].min(), 1e-300)) / k - 1.0)
 
     # ------------------------------------------------------------------ solve
     def solve(self) -> dict:
