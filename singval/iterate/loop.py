@@ -300,7 +300,17 @@ def solve(
     monotone = True
     index = 0
     while index < max_iters:
-        info, rec = loop.one("main", index, first_main=good is None)
+        try:
+            info, rec = loop.one("main", index, first_main=good is None)
+        except SolverError as exc:
+            # A solver that fails outright on the first solve usually met an infeasible problem
+            # (interior-point methods can stall instead of certifying infeasibility): repair the
+            # anchors with phase-I once, then retry; otherwise report the failure.
+            if good is not None or slack is not None or phase1 == "never" or not has_min:
+                raise
+            log.warning("first solve failed (%s); trying phase-I", exc)
+            slack = _phase1(loop, phase1_max_iters, phase1_tol)
+            continue
         if info.status in _INFEASIBLE and good is None:
             if phase1 == "never" or not has_min or slack is not None:
                 raise InfeasibleError(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from importlib import metadata
 
 import cvxpy as cp
@@ -58,7 +59,10 @@ class CvxpySession(Session):
             raw = chain.solve_via_data(prob, data, warm_start=self.warm_start, verbose=self.verbose,
                                        solver_opts=self.options)
             t3 = time.perf_counter()
-            prob.unpack_results(raw, chain, inverse)
+            with warnings.catch_warnings():
+                # "Solution may be inaccurate": the status says so, and the loop reports it
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                prob.unpack_results(raw, chain, inverse)
         except cp.error.SolverError as exc:
             raise SolverError(f"{self.solver} failed: {exc}", solver=self.solver, status=str(exc)) from exc
         stats = prob.solver_stats
