@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+
+from singval.viz.figure import new_figure, save_png
 
 __all__ = ["plot_convergence", "plot_distortion_hist"]
 
@@ -15,27 +16,8 @@ _PHASE_COLOURS = {"init-aaap": "#8c564b", "init-arap": "#9467bd", "start": "#7f7
                   "main": "#1f77b4"}
 
 
-def _figure(w: float = 8.0, h: float = 4.8):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(w, h), dpi=110)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _save(fig, path: Path) -> Path:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.png", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+_figure = new_figure
+_save = save_png
 
 
 def _num(v) -> float:

@@ -90,7 +90,7 @@ def plot_geodesic(paths: np.ndarray, slerps: np.ndarray, per_path: Sequence[dict
     per_path : list of dict
         ``slerp_error_deg``, ``step_angles_deg``, ``expected_step_deg``, ``angle_deg``, ``key`` per path.
     """
-    from singval.runs.plots import _figure, _save
+    from singval.viz.figure import new_figure as _figure, save_png as _save
 
     B, n1 = paths.shape[:2]
     n = n1 - 1
@@ -171,7 +171,7 @@ def plot_karcher(R: np.ndarray, w: np.ndarray, mean: np.ndarray, chains: np.ndar
     refs : dict of str -> ndarray (3, 3)
         Reference means (drawn beside ours with their angle to it).
     """
-    from singval.runs.plots import _figure, _save
+    from singval.viz.figure import new_figure as _figure, save_png as _save
 
     k = len(R)
     fig = _figure(11.0, 6.2)
@@ -239,7 +239,7 @@ def plot_explore(ours: np.ndarray, alexa: np.ndarray, b_ours: dict, b_alexa: dic
     """
     from matplotlib.patches import Rectangle
 
-    from singval.runs.plots import _figure, _save
+    from singval.viz.figure import new_figure as _figure, save_png as _save
 
     rows, cols = ours.shape[:2]
     cell = 1.25
