@@ -133,6 +133,15 @@ def run(
     raise typer.Exit(outcome.exit_code)
 
 
+def _register_batch_commands() -> None:
+    from singval.cli.batch_commands import register  # batch, compare, report
+
+    register(app)
+
+
+_register_batch_commands()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point; returns the exit code."""
     try:

@@ -1,0 +1,503 @@
+"""Executors: where the runs of a batch execute.
+
+Both run every run in a fresh process (``python -m singval.runs.batch.child``), so a crash or a
+solver segfault loses only that run; its parent records it as ``crashed`` with the exit code and
+the tail of its stderr.
+
+``local``
+    :class:`LocalExecutor`: up to ``workers`` child processes at a time on this machine.
+``dask``
+    :class:`DaskExecutor`: each run is a ``dask.distributed`` task that starts the child process on a
+    worker (``scheduler`` joins an existing cluster, else a ``LocalCluster`` with ``workers``
+    single-threaded workers is started for the batch). The output folder and the configs must be on
+    a file system the workers see under the same paths.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from singval.errors import SingvalError
+
+__all__ = [
+    "CHILD_ENV",
+    "DASK_INSTALL_HINT",
+    "INTERRUPTED",
+    "ChildProcess",
+    "DaskExecutor",
+    "ExecutorError",
+    "LocalExecutor",
+    "Task",
+    "default_workers",
+    "make_executor",
+    "run_isolated",
+]
+
+log = logging.getLogger(__name__)
+
+DASK_INSTALL_HINT = ("--executor dask needs dask.distributed, which is not installed; install it with "
+                     "pip install 'singval[dask]' (or pip install 'dask[distributed]')")
+
+#: Thread counts of numerical libraries in each run's process unless already set in the environment:
+#: one thread per run (the batch runs several at once; timings stay comparable).
+_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
+               "NUMEXPR_NUM_THREADS")
+
+
+#: Status of a run stopped by an interruption; never written to the store.
+INTERRUPTED = "interrupted"
+
+
+class ExecutorError(SingvalError):
+    """An executor cannot start (dask missing, scheduler not answering, bad worker count)."""
+
+
+def default_workers() -> int:
+    """The number of cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+#: Environment variable replacing the command of a run's process (shell words), e.g. to wrap every run
+#: in ``nice`` or ``xvfb-run``; the command must end up running ``python -m singval.runs.batch.child``.
+CHILD_ENV = "SINGVAL_BATCH_CHILD"
+
+
+def default_child_command() -> list[str]:
+    """``python -m singval.runs.batch.child`` (or ``$SINGVAL_BATCH_CHILD``)."""
+    custom = os.environ.get(CHILD_ENV)
+    if custom:
+        import shlex
+
+        return shlex.split(custom)
+    return [sys.executable, "-m", "singval.runs.batch.child"]
+
+
+def _child_env(threads: int | None) -> dict[str, str]:
+    env = dict(os.environ)
+    env.setdefault("MPLBACKEND", "Agg")
+    env.setdefault("PYVISTA_OFF_SCREEN", "true")
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    if threads:
+        for k in _THREAD_ENV:
+            env.setdefault(k, str(threads))
+    if "SINGVAL_SKIP_RENDER_PROBE" not in env and _rendering_ok():
+        # probed once here (a 2 s subprocess) instead of once in every run's process
+        env["SINGVAL_SKIP_RENDER_PROBE"] = "1"
+    # the child imports singval the way this process did
+    import singval
+
+    root = str(Path(singval.__file__).resolve().parents[1])
+    paths = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    if root not in paths:
+        env["PYTHONPATH"] = os.pathsep.join([root, *paths])
+    return env
+
+
+def _rendering_ok() -> bool:
+    """Whether off-screen rendering works on this machine (cached per process)."""
+    try:
+        from singval.viz import rendering_available
+
+        return bool(rendering_available()[0])
+    except Exception as exc:  # no pyvista, ...: every run probes for itself
+        log.debug("rendering probe failed: %s", exc)
+        return False
+
+
+@dataclass
+class Task:
+    """One run handed to an executor: the spec (plain data), its output folder and log file."""
+
+    key: str
+    spec: dict
+    out: str
+    force: bool
+    log_path: str
+
+
+def _tail(path: str, n: int = 25) -> str:
+    try:
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            lines = fh.readlines()
+    except OSError:
+        return ""
+    return "".join(lines[-n:]).strip()
+
+
+def _signal_name(code: int) -> str:
+    try:
+        return signal.Signals(-code).name
+    except ValueError:
+        return f"signal {-code}"
+
+
+class ChildProcess:
+    """A run in its own process (non-blocking: :meth:`poll`).
+
+    Parameters
+    ----------
+    task : Task
+    command : list of str
+        The child's command line (default ``python -m singval.runs.batch.child``).
+    timeout : float, optional
+        Seconds after which the run is killed and recorded as ``timeout``.
+    threads : int, optional
+        Thread count of the numerical libraries in the child (unless set in the environment).
+    """
+
+    def __init__(self, task: Task, command: Sequence[str] | None = None, timeout: float | None = None,
+                 threads: int | None = 1) -> None:
+        self.task = task
+        self.timeout = timeout
+        self._tmp = tempfile.mkdtemp(prefix="singval-run-")
+        self.result_path = os.path.join(self._tmp, "result.json")
+        Path(task.log_path).parent.mkdir(parents=True, exist_ok=True)
+        self._log = open(task.log_path, "w", encoding="utf-8")  # noqa: SIM115 - closed in _finish
+        self.t0 = time.perf_counter()
+        self.proc = subprocess.Popen(list(command or default_child_command()), stdin=subprocess.PIPE,
+                                     stdout=self._log, stderr=subprocess.STDOUT, env=_child_env(threads),
+                                     close_fds=True)
+        msg = {"spec": task.spec, "out": task.out, "force": task.force, "result": self.result_path}
+        try:
+            assert self.proc.stdin is not None
+            self.proc.stdin.write((json.dumps(msg) + "\n").encode())
+            self.proc.stdin.flush()
+        except OSError:  # the child died at once; poll() reports it
+            pass
+        self.done: dict | None = None
+
+    def poll(self) -> dict | None:
+        """The run's fields once its process has ended (crash, timeout included), else None."""
+        if self.done is not None:
+            return self.done
+        rc = self.proc.poll()
+        if rc is None:
+            if self.timeout is not None and time.perf_counter() - self.t0 > self.timeout:
+                self.kill()
+                rc = self.proc.wait()
+                return self._finish(rc, timed_out=True)
+            return None
+        return self._finish(rc)
+
+    def wait(self, interval: float = 0.2) -> dict:
+        """Block until the run has ended."""
+        while (r := self.poll()) is None:
+            time.sleep(interval)
+        return r
+
+    def kill(self, grace: float = 2.0) -> None:
+        """Stop the run: close its stdin (the child then stops softly and removes its staging folder),
+        then SIGTERM after ``grace`` s, then SIGKILL after 3 s more."""
+        with contextlib.suppress(OSError):
+            if self.proc.stdin and not self.proc.stdin.closed:
+                self.proc.stdin.close()
+        for step in (lambda: None, self.proc.terminate, self.proc.kill):
+            if self.proc.poll() is not None:
+                return
+            step()
+            try:
+                self.proc.wait(grace if step is not self.proc.kill else None)
+                return
+            except subprocess.TimeoutExpired:
+                grace = 3.0
+
+    def _finish(self, rc: int, timed_out: bool = False) -> dict:
+        elapsed = time.perf_counter() - self.t0
+        with contextlib.suppress(OSError):
+            if self.proc.stdin and not self.proc.stdin.closed:
+                self.proc.stdin.close()
+        self._log.close()
+        fields: dict | None = None
+        if not timed_out and os.path.isfile(self.result_path):
+            try:
+                with open(self.result_path, encoding="utf-8") as fh:
+                    fields = json.load(fh)
+            except (OSError, ValueError) as exc:
+                log.warning("unreadable result of %s: %s", self.task.key, exc)
+        if fields is None:
+            tail = _tail(self.task.log_path)
+            if timed_out:
+                fields = {"status": "timeout", "exit_code": None,
+                          "message": f"timeout: killed after {self.timeout:g} s"}
+            elif rc in (130, -signal.SIGINT):
+                # stopped by Ctrl-C or because its batch went away: not a result, runs again next time
+                fields = {"status": INTERRUPTED, "exit_code": rc, "message": "interrupted"}
+            else:
+                how = f"killed by {_signal_name(rc)}" if rc < 0 else f"exit code {rc}"
+                fields = {"status": "crashed", "exit_code": rc, "message": f"crashed: the run's process ended "
+                          f"without a result ({how})"}
+            fields["error"] = fields["message"] + (f"\n--- last lines of {self.task.log_path}:\n{tail}" if tail else "")
+            fields["output_path"] = None
+            fields["process_time"] = elapsed
+            fields["finished"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+        fields["process_time"] = elapsed  # as the parent saw it: start-up, imports and outputs included
+        shutil.rmtree(self._tmp, ignore_errors=True)
+        self.done = fields
+        return fields
+
+
+def run_isolated(task: Task | dict, command: Sequence[str] | None = None, timeout: float | None = None,
+                 threads: int | None = 1) -> dict:
+    """Run one task in a child process and wait for it (what a Dask task does on its worker)."""
+    task = Task(**task) if isinstance(task, dict) else task
+    child = ChildProcess(task, command=command, timeout=timeout, threads=threads)
+    try:
+        return child.wait()
+    finally:
+        child.kill()
+
+
+class LocalExecutor:
+    """Up to ``workers`` child processes at a time on this machine.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Default: the number of cores.
+    timeout : float, optional
+        Per-run time limit in seconds.
+    command : list of str, optional
+        The child's command (tests substitute a wrapper).
+    threads : int, optional
+        Threads of the numerical libraries per run (default 1).
+    """
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None, timeout: float | None = None,
+                 command: Sequence[str] | None = None, threads: int | None = 1) -> None:
+        self.workers = int(workers or default_workers())
+        if self.workers < 1:
+            raise ExecutorError(f"--workers must be at least 1 (got {workers})")
+        self.timeout = timeout
+        self.command = list(command) if command else None
+        self.threads = threads
+        self._running: list[ChildProcess] = []
+
+    def describe(self) -> str:
+        return f"local, {self.workers} worker process{'es' if self.workers != 1 else ''}"
+
+    def run(self, tasks: Sequence[Task], on_start: Callable[[Task], None] | None = None
+            ) -> Iterator[tuple[Task, dict]]:
+        """Yield ``(task, fields)`` as runs finish (in completion order)."""
+        pending = list(tasks)
+        pending.reverse()
+        try:
+            while pending or self._running:
+                while pending and len(self._running) < self.workers:
+                    t = pending.pop()
+                    if on_start:
+                        on_start(t)
+                    self._running.append(ChildProcess(t, command=self.command, timeout=self.timeout,
+                                                      threads=self.threads))
+                finished = [(c, r) for c in self._running if (r := c.poll()) is not None]
+                for c, r in finished:
+                    self._running.remove(c)
+                    yield c.task, r
+                if not finished:
+                    time.sleep(0.1)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the runs still going (their staging folders are removed by the children)."""
+        for c in self._running:
+            with contextlib.suppress(Exception):
+                c.kill()
+                c._finish(c.proc.returncode or 0)
+        self._running = []
+
+
+def _dask_task(task: dict, command: list[str] | None, timeout: float | None, threads: int | None) -> dict:
+    """What a Dask worker runs: one child process (module-level, so it pickles by reference)."""
+    return run_isolated(task, command=command, timeout=timeout, threads=threads)
+
+
+def _probe_scheduler(address: str, timeout: float) -> None:
+    """Ask the scheduler at ``address`` who it is, giving up after ``timeout`` seconds.
+
+    ``distributed.Client`` waits forever for a peer that accepts the connection but never answers
+    (its handshake read has no time limit), so the address is checked here first.
+
+    Raises
+    ------
+    ExecutorError
+        No answer within ``timeout``, a refused connection, or a peer that is not a Dask scheduler.
+    """
+    import asyncio
+    import concurrent.futures
+
+    from distributed.comm import connect
+
+    async def ask() -> Any:
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+        try:
+            await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), timeout)
+            return await asyncio.wait_for(comm.read(), timeout)
+        finally:
+            comm.abort()
+
+    hint = "check the address (tcp://host:port) and that the scheduler runs"
+    pool = concurrent.futures.ThreadPoolExecutor(1)  # own event loop, whatever the caller runs
+    try:
+        answer = pool.submit(asyncio.run, ask()).result(timeout + 5.0)
+    except (concurrent.futures.TimeoutError, TimeoutError):
+        raise ExecutorError(f"--scheduler {address}: no answer from the Dask scheduler within {timeout:g} s; "
+                            f"{hint}") from None
+    except (OSError, ValueError, TypeError) as exc:
+        raise ExecutorError(f"--scheduler {address}: cannot reach a Dask scheduler ({type(exc).__name__}: "
+                            f"{' '.join(str(exc).split())[:200]}); {hint}") from None
+    except Exception as exc:  # a peer speaking another protocol
+        raise ExecutorError(f"--scheduler {address}: the peer did not answer like a Dask scheduler "
+                            f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]}); {hint}") from None
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+    if not isinstance(answer, dict) or answer.get("type") != "Scheduler":
+        raise ExecutorError(f"--scheduler {address}: the peer is not a Dask scheduler (it answered "
+                            f"{str(answer)[:80]!r}); {hint}")
+
+
+class DaskExecutor:
+    """Runs as ``dask.distributed`` tasks, each starting the run's own process on a worker.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running scheduler (``tcp://host:8786``); None starts a ``LocalCluster``.
+    workers : int, optional
+        Workers of the ``LocalCluster`` (default: the number of cores); ignored with ``scheduler``.
+    connect_timeout : float
+        Seconds to wait for the scheduler before failing with :class:`ExecutorError`.
+    timeout, command, threads
+        As for :class:`LocalExecutor`.
+
+    Raises
+    ------
+    ExecutorError
+        dask is not installed (with the install command), or the scheduler does not answer.
+    """
+
+    name = "dask"
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None, connect_timeout: float = 10.0,
+                 timeout: float | None = None, command: Sequence[str] | None = None, threads: int | None = 1) -> None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise ExecutorError(DASK_INSTALL_HINT) from None
+        self.scheduler = scheduler
+        self.workers = int(workers or default_workers())
+        if self.workers < 1:
+            raise ExecutorError(f"--workers must be at least 1 (got {workers})")
+        self.connect_timeout = float(connect_timeout)
+        self.timeout = timeout
+        self.command = list(command) if command else None
+        self.threads = threads
+        self.cluster = None
+        self.client = None
+        self._futures: list = []
+        self._start()
+
+    def _start(self) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        if self.scheduler:
+            t0 = time.perf_counter()
+            _probe_scheduler(self.scheduler, self.connect_timeout)
+            try:
+                with dask.config.set({"distributed.comm.timeouts.connect": f"{self.connect_timeout}s"}):
+                    self.client = Client(self.scheduler, timeout=self.connect_timeout, set_as_default=False)
+            except (OSError, TimeoutError) as exc:
+                raise ExecutorError(f"--scheduler {self.scheduler}: no answer from the Dask scheduler within "
+                                    f"{self.connect_timeout:g} s ({type(exc).__name__}: "
+                                    f"{' '.join(str(exc).split())[:200]}); check the address (tcp://host:port) "
+                                    "and that the scheduler runs") from None
+            except ValueError as exc:
+                raise ExecutorError(f"--scheduler {self.scheduler}: not a scheduler address ({exc}); give e.g. "
+                                    "tcp://127.0.0.1:8786") from None
+            log.info("joined Dask scheduler %s in %.1f s", self.scheduler, time.perf_counter() - t0)
+        else:
+            self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, silence_logs=logging.ERROR)
+            self.client = Client(self.cluster, set_as_default=False)
+
+    def describe(self) -> str:
+        if self.scheduler:
+            n = len(self.client.scheduler_info().get("workers", {})) if self.client is not None else 0
+            return f"dask, scheduler {self.scheduler} ({n} worker{'s' if n != 1 else ''})"
+        return f"dask, LocalCluster of {self.workers} single-threaded worker{'s' if self.workers != 1 else ''}"
+
+    def run(self, tasks: Sequence[Task], on_start: Callable[[Task], None] | None = None
+            ) -> Iterator[tuple[Task, dict]]:
+        from dataclasses import asdict
+
+        from distributed import as_completed
+
+        by_key: dict[str, Task] = {}
+        futures = []
+        for t in tasks:
+            by_key[t.key] = t
+            if on_start:
+                on_start(t)
+            futures.append(self.client.submit(_dask_task, asdict(t), self.command, self.timeout, self.threads,
+                                              key=f"singval-run-{t.key}-{time.time_ns()}", pure=False, retries=0))
+        self._futures = futures
+        task_of = {f.key: by_key[f.key.split("-")[2]] for f in futures}
+        try:
+            for fut in as_completed(futures, loop=self.client.loop):
+                t = task_of[fut.key]
+                try:
+                    fields = fut.result()
+                except Exception as exc:  # the worker died under the task, or the task could not run
+                    fields = {"status": "crashed", "exit_code": None,
+                              "message": f"crashed: the Dask task failed ({type(exc).__name__}: {exc})",
+                              "error": f"{type(exc).__name__}: {exc}", "output_path": None,
+                              "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+                yield t, fields
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            if self._futures and self.client is not None:
+                self.client.cancel(self._futures)
+        self._futures = []
+        with contextlib.suppress(Exception):
+            if self.client is not None:
+                self.client.close()
+        with contextlib.suppress(Exception):
+            if self.cluster is not None:
+                self.cluster.close()
+        self.client = self.cluster = None
+
+
+def make_executor(kind: str = "local", *, workers: int | None = None, scheduler: str | None = None,
+                  connect_timeout: float = 10.0, timeout: float | None = None,
+                  command: Sequence[str] | None = None, threads: int | None = 1) -> Any:
+    """``local`` or ``dask`` (``scheduler`` implies dask)."""
+    kind = (kind or "local").lower()
+    if scheduler and kind == "local":
+        raise ExecutorError("--scheduler needs --executor dask")
+    if kind == "local":
+        return LocalExecutor(workers=workers, timeout=timeout, command=command, threads=threads)
+    if kind == "dask":
+        return DaskExecutor(scheduler=scheduler, workers=workers, connect_timeout=connect_timeout, timeout=timeout,
+                            command=command, threads=threads)
+    raise ExecutorError(f"unknown --executor {kind!r}; use local or dask")

@@ -1,0 +1,338 @@
+"""The results store: one SQLite file (standard library ``sqlite3``, WAL mode), one row per finished run.
+
+A row is written in a single transaction when its run has finished (whatever the outcome), so a
+batch killed at any moment leaves only whole rows; runs without a row are simply run again next
+time. The schema is versioned (table ``meta``, key ``schema_version``).
+
+Tables
+------
+``runs``
+    One row per run, keyed by the run's identity key (see :mod:`singval.runs.batch.plan`).
+``batches``
+    One row per batch invocation (``status`` ``running`` until it ends: ``done`` / ``interrupted``;
+    a batch that was killed stays ``running``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import sqlite3
+import time
+import uuid
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from singval.errors import SingvalError
+
+__all__ = ["COLUMNS", "FAILED", "SCHEMA_VERSION", "ResultStore", "StoreError"]
+
+SCHEMA_VERSION = 1
+
+#: Statuses of runs that did not produce a result (``--retry-failed`` runs them again).
+FAILED = ("crashed", "error", "timeout")
+
+#: Column name -> SQL type of the ``runs`` table, in order.
+COLUMNS: dict[str, str] = {
+    "run_key": "TEXT PRIMARY KEY",
+    "problem_key": "TEXT NOT NULL",
+    "config_hash": "TEXT NOT NULL",
+    "batch_id": "TEXT",
+    "name": "TEXT",
+    "app": "TEXT",
+    "config_file": "TEXT",
+    "sweep": "TEXT",             # JSON: sweep key -> value
+    "overrides": "TEXT",         # JSON list of the --set texts applied
+    "solver_requested": "TEXT",  # as planned (or 'auto')
+    "solver": "TEXT",            # the solver that ran
+    "solver_version": "TEXT",
+    "preset": "TEXT",
+    "settings": "TEXT",          # JSON: the solver options of the preset + config solver.options
+    "status": "TEXT NOT NULL",
+    "exit_code": "INTEGER",
+    "message": "TEXT",
+    "objective": "REAL",
+    "iterations": "INTEGER",     # main re-anchoring iterations
+    "solves": "INTEGER",         # convex solves (all phases)
+    "solver_iterations": "INTEGER",
+    "compile_time": "REAL",
+    "solve_time": "REAL",
+    "total_time": "REAL",        # wall time of the run (app), as in result.json totals.wall_time
+    "process_time": "REAL",      # wall time of the run's process (imports, set-up and outputs included)
+    "dim": "INTEGER",
+    "n_vertices": "INTEGER",
+    "n_elements": "INTEGER",
+    "certified": "INTEGER",      # 1 when the independent SVD certificate holds
+    "max_distortion": "REAL",
+    "max_sigma_max": "REAL",
+    "min_sigma_min": "REAL",
+    "flips": "INTEGER",
+    "worst_violation": "REAL",
+    "distortion_bound": "REAL",
+    "certificate": "TEXT",       # JSON: the certificate summary of result.json
+    "distortion_percentiles": "TEXT",  # JSON: 0..100 percentiles of the per-element distortion
+    "output_path": "TEXT",
+    "render_path": "TEXT",
+    "error": "TEXT",
+    "config_json": "TEXT NOT NULL",  # the resolved config
+    "singval_version": "TEXT",
+    "host": "TEXT",
+    "started": "TEXT",
+    "finished": "TEXT",
+}
+
+_JSON_COLUMNS = ("sweep", "overrides", "settings", "certificate", "distortion_percentiles", "config_json")
+
+_SCHEMA = [
+    "CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)",
+    "CREATE TABLE IF NOT EXISTS runs (" + ", ".join(f"{c} {t}" for c, t in COLUMNS.items()) + ")",
+    "CREATE INDEX IF NOT EXISTS runs_problem ON runs (problem_key)",
+    "CREATE TABLE IF NOT EXISTS batches (batch_id TEXT PRIMARY KEY, started TEXT, finished TEXT, status TEXT, "
+    "argv TEXT, executor TEXT, workers INTEGER, planned INTEGER, skipped INTEGER, ran INTEGER, failed INTEGER, "
+    "wall_time REAL, host TEXT)",
+]
+
+
+class StoreError(SingvalError):
+    """The results database cannot be opened, read or written (locked, not a database, no permission)."""
+
+
+def _now() -> str:
+    return time.strftime("%Y-%m-%dT%H:%M:%S%z")
+
+
+def _clean(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+class ResultStore:
+    """The SQLite results file of a batch.
+
+    Parameters
+    ----------
+    path : path or ``":memory:"``
+    timeout : float
+        Seconds to wait for another process's lock before failing with :class:`StoreError`.
+    readonly : bool
+        Open an existing file for reading only (the report).
+
+    Raises
+    ------
+    StoreError
+        One line saying what is wrong with the file and what to do.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, timeout: float = 10.0, readonly: bool = False) -> None:
+        self.path = str(path)
+        self.timeout = float(timeout)
+        self.readonly = readonly
+        self._conn: sqlite3.Connection | None = None
+        self._open()
+
+    # ------------------------------------------------------------------------------------ opening
+
+    def _explain(self, exc: BaseException) -> StoreError:
+        text = str(exc)
+        low = text.lower()
+        if "locked" in low or "busy" in low:
+            why = (f"the database is locked by another process (waited {self.timeout:g} s); wait for the other "
+                   "batch to finish, or use another --db")
+        elif "not a database" in low or "malformed" in low or "file is encrypted" in low:
+            why = "is not a singval results database (not an SQLite file, or damaged); give another --db"
+        elif "unable to open" in low or "readonly" in low or "read-only" in low or "permission" in low:
+            why = f"cannot be opened for {'reading' if self.readonly else 'writing'} ({text}); check the path and " \
+                  "its permissions, or give another --db"
+        else:
+            why = f"database error: {text}"
+        return StoreError(f"{self.path}: {why}")
+
+    def _open(self) -> None:
+        p = Path(self.path)
+        if self.path != ":memory:":
+            if p.is_dir():
+                raise StoreError(f"{self.path}: is a folder; --db needs a file name, e.g. {p / 'results.sqlite'}")
+            if self.readonly and not p.is_file():
+                raise StoreError(f"{self.path}: no such results database; run `singval batch ... --db {self.path}` "
+                                 "first")
+            if p.exists() and not os.access(p, os.R_OK):
+                raise StoreError(f"{self.path}: cannot be read (permission denied); check its permissions")
+            if not self.readonly:
+                if not p.parent.exists():
+                    p.parent.mkdir(parents=True, exist_ok=True)
+                if p.exists() and not os.access(p, os.W_OK):
+                    raise StoreError(f"{self.path}: is read-only (permission denied); check its permissions or "
+                                     "give another --db")
+        try:
+            if self.readonly:
+                uri = f"file:{Path(self.path).resolve()}?mode=ro"
+                conn = sqlite3.connect(uri, uri=True, timeout=self.timeout, isolation_level=None)
+            else:
+                conn = sqlite3.connect(self.path, timeout=self.timeout, isolation_level=None)
+            conn.row_factory = sqlite3.Row
+            conn.execute(f"PRAGMA busy_timeout = {int(self.timeout * 1000)}")
+            if not self.readonly:
+                mode = conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
+                if self.path != ":memory:" and str(mode).lower() != "wal":
+                    raise StoreError(f"{self.path}: cannot switch the database to WAL mode (got {mode!r}); "
+                                     "put it on a local file system")
+                conn.execute("PRAGMA synchronous = NORMAL")
+                conn.execute("BEGIN IMMEDIATE")
+                try:
+                    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+                    if tables and "meta" not in tables:
+                        raise StoreError(f"{self.path}: is an SQLite file but not a singval results database "
+                                         f"(tables {', '.join(sorted(tables))}); give another --db")
+                    for stmt in _SCHEMA:
+                        conn.execute(stmt)
+                    row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+                    if row is None:
+                        conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+                        conn.execute("INSERT OR IGNORE INTO meta VALUES ('created', ?)", (_now(),))
+                        version = SCHEMA_VERSION
+                    else:
+                        version = int(row[0])
+                    conn.execute("COMMIT")
+                except BaseException:
+                    conn.execute("ROLLBACK")
+                    raise
+            else:
+                tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+                row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() \
+                    if "meta" in tables else None
+                version = int(row[0]) if row else None
+            if version is None:
+                raise StoreError(f"{self.path}: is an SQLite file but not a singval results database (no schema "
+                                 "version); give another --db")
+            if version > SCHEMA_VERSION:
+                raise StoreError(f"{self.path}: was written by a newer singval (schema {version}, this one reads "
+                                 f"{SCHEMA_VERSION}); upgrade singval or use another --db")
+        except sqlite3.Error as exc:
+            self._close_quietly(locals().get("conn"))
+            raise self._explain(exc) from None
+        except BaseException:
+            self._close_quietly(locals().get("conn"))
+            raise
+        self._conn = conn
+
+    @staticmethod
+    def _close_quietly(conn: sqlite3.Connection | None) -> None:
+        if conn is not None:
+            try:
+                conn.close()
+            except sqlite3.Error:
+                pass
+
+    @property
+    def conn(self) -> sqlite3.Connection:
+        if self._conn is None:
+            raise StoreError(f"{self.path}: the store is closed")
+        return self._conn
+
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+    def __enter__(self) -> ResultStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------------------------- writes
+
+    def _write(self, sql: str, params: Iterable[Any]) -> None:
+        conn = self.conn
+        try:
+            conn.execute("BEGIN IMMEDIATE")  # one transaction: the row is there whole or not at all
+            conn.execute(sql, tuple(params))
+            conn.execute("COMMIT")
+        except sqlite3.Error as exc:
+            if conn.in_transaction:
+                try:
+                    conn.execute("ROLLBACK")
+                except sqlite3.Error:
+                    pass
+            raise self._explain(exc) from None
+
+    def put(self, row: Mapping[str, Any]) -> None:
+        """Insert (or replace) one run's row, in one transaction.
+
+        ``row`` holds column values; JSON columns may be given as Python data.
+        """
+        values = []
+        for c in COLUMNS:
+            v = row.get(c)
+            if c in _JSON_COLUMNS and v is not None and not isinstance(v, str):
+                from singval.runs.outputs import jsonable
+
+                v = json.dumps(jsonable(v), sort_keys=True)
+            values.append(_clean(v))
+        unknown = set(row) - set(COLUMNS)
+        if unknown:
+            raise ValueError(f"unknown columns {sorted(unknown)}")
+        cols = ", ".join(COLUMNS)
+        self._write(f"INSERT OR REPLACE INTO runs ({cols}) VALUES ({', '.join('?' * len(COLUMNS))})", values)
+
+    def begin_batch(self, *, argv: list[str] | None, executor: str, workers: int, planned: int, skipped: int) -> str:
+        """Record the start of a batch; returns its id."""
+        bid = time.strftime("%Y%m%d-%H%M%S-") + uuid.uuid4().hex[:6]
+        self._write("INSERT INTO batches (batch_id, started, status, argv, executor, workers, planned, skipped, ran, "
+                    "failed, host) VALUES (?, ?, 'running', ?, ?, ?, ?, ?, 0, 0, ?)",
+                    (bid, _now(), json.dumps(argv or []), executor, workers, planned, skipped, socket.gethostname()))
+        return bid
+
+    def end_batch(self, batch_id: str, *, status: str, ran: int, failed: int, wall_time: float) -> None:
+        """Record the end of a batch (``done`` or ``interrupted``)."""
+        self._write("UPDATE batches SET finished = ?, status = ?, ran = ?, failed = ?, wall_time = ? WHERE batch_id = ?",
+                    (_now(), status, ran, failed, wall_time, batch_id))
+
+    # -------------------------------------------------------------------------------------- reads
+
+    def _read(self, sql: str, params: Iterable[Any] = ()) -> list[dict]:
+        try:
+            return [dict(r) for r in self.conn.execute(sql, tuple(params)).fetchall()]
+        except sqlite3.Error as exc:
+            raise self._explain(exc) from None
+
+    def get(self, key: str) -> dict | None:
+        """The row of run ``key`` (JSON columns decoded), or None."""
+        rows = self._read("SELECT * FROM runs WHERE run_key = ?", (key,))
+        return decode(rows[0]) if rows else None
+
+    def rows(self, keys: Iterable[str] | None = None) -> list[dict]:
+        """All rows (or those of ``keys``, in that order), JSON columns decoded."""
+        if keys is None:
+            return [decode(r) for r in self._read("SELECT * FROM runs ORDER BY finished, run_key")]
+        keys = list(keys)
+        found = {r["run_key"]: decode(r) for r in self._read(
+            f"SELECT * FROM runs WHERE run_key IN ({', '.join('?' * len(keys))})", keys)} if keys else {}
+        return [found[k] for k in keys if k in found]
+
+    def count(self) -> int:
+        """Number of run rows."""
+        return int(self._read("SELECT COUNT(*) AS n FROM runs")[0]["n"])
+
+    def batches(self) -> list[dict]:
+        return self._read("SELECT * FROM batches ORDER BY started")
+
+    def meta(self) -> dict:
+        return {r["key"]: r["value"] for r in self._read("SELECT key, value FROM meta")}
+
+
+def decode(row: Mapping[str, Any]) -> dict:
+    """A row with its JSON columns parsed."""
+    out = dict(row)
+    for c in _JSON_COLUMNS:
+        v = out.get(c)
+        if isinstance(v, str):
+            try:
+                out[c] = json.loads(v)
+            except ValueError:
+                pass
+    return out

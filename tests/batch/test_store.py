@@ -1,0 +1,72 @@
+"""The SQLite store: WAL, versioned schema, one transaction per row, clear errors."""
+
+from __future__ import annotations
+
+import sqlite3
+import time
+
+import pytest
+
+from singval.runs.batch.store import SCHEMA_VERSION, ResultStore, StoreError
+
+
+def _row(key="k1", status="certified", **kw):
+    return {"run_key": key, "problem_key": "p", "config_hash": "c", "status": status, "config_json": {"a": 1}, **kw}
+
+
+def test_schema_wal_and_rows(tmp_path):
+    db = tmp_path / "r.sqlite"
+    with ResultStore(db) as st:
+        assert st.meta()["schema_version"] == str(SCHEMA_VERSION)
+        st.put(_row(objective=1.5, sweep={"constraints.0.k": 2}))
+        st.put(_row(objective=1.25))  # the same run again replaces its row
+        st.put(_row("k2", status="crashed", objective=float("nan")))
+        assert st.count() == 2
+        assert st.get("k1")["objective"] == 1.25 and st.get("k1")["config_json"] == {"a": 1}
+        assert st.get("k2")["objective"] is None
+    con = sqlite3.connect(db)
+    assert con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    con.close()
+    with pytest.raises(ValueError, match="unknown columns"):
+        ResultStore(db).put({**_row(), "colour": "red"})
+
+
+def test_locked_database_fails_fast(tmp_path):
+    db = tmp_path / "r.sqlite"
+    ResultStore(db).close()
+    holder = sqlite3.connect(db, isolation_level=None)
+    holder.execute("BEGIN EXCLUSIVE")
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(StoreError, match="locked by another process"):
+            ResultStore(db, timeout=0.3)
+        assert time.perf_counter() - t0 < 5
+    finally:
+        holder.execute("ROLLBACK")
+        holder.close()
+
+
+def test_unreadable_databases(tmp_path):
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"this is not a database at all" * 100)
+    with pytest.raises(StoreError, match="not a singval results database"):
+        ResultStore(junk)
+    with pytest.raises(StoreError, match="is a folder"):
+        ResultStore(tmp_path)
+    with pytest.raises(StoreError, match="no such results database"):
+        ResultStore(tmp_path / "missing.sqlite", readonly=True)
+    other = tmp_path / "other.sqlite"
+    con = sqlite3.connect(other)
+    con.execute("CREATE TABLE t (x)")
+    con.commit()
+    con.close()
+    with pytest.raises(StoreError, match="not a singval results database"):
+        ResultStore(other, readonly=True)
+    newer = tmp_path / "newer.sqlite"
+    ResultStore(newer).close()
+    con = sqlite3.connect(newer)
+    con.execute("UPDATE meta SET value = '99' WHERE key = 'schema_version'")
+    con.commit()
+    con.close()
+    with pytest.raises(StoreError, match="newer singval"):
+        ResultStore(newer)
