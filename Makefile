@@ -6,9 +6,9 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-EXTRAS ?= dev
+EXTRAS ?= dev,notebooks,dask,icp
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo test notebooks bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -25,6 +25,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# Execute every notebook top to bottom (nbmake); a failing cell fails the target.
+notebooks: $(STAMP)
+	$(BIN)/python -m pytest --nbmake --nbmake-timeout=180 notebooks -q --durations=0
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_core.py
