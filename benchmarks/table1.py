@@ -1,0 +1,185 @@
+"""Table 1 of the paper (§6.1, volumetric parameterisation onto a cube), reproduced on meshes shipped in
+installed wheels: for each model, ``f_init`` (the closest bcd(k) map to the starting map, our analogue of
+Aigerman & Lipman's ``f_aig``) and ``f_our`` (Dirichlet energy minimised under the same bound), the
+re-anchoring iterations, the certified distortion and flips, and where the time went.
+
+Energies: ``f = Σ_j |t_j| ||A_j||_F²`` with volumes normalised to sum 1, rest mesh scaled to unit volume,
+target cube ``[-1/2, 1/2]³`` (volume 1): a volume-preserving similarity would have ``f = 3``. The paper's
+values (12.5 → 11.0 for Max Planck) use another normalisation; what must hold is ``f_our < f_init``
+under the same certified bound.
+
+Writes ``results/table1.md``, ``results/table1.csv`` and ``results/table1_iterations.csv``.
+
+    python benchmarks/table1.py                      # all models, SINGVAL_ADMM (long: see the .md for times)
+    python benchmarks/table1.py --models sphere-s --solvers SINGVAL_ADMM,CLARABEL,SCS   # solver agreement
+    python benchmarks/table1.py --quick              # the small ball only
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import logging
+import platform
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+warnings.filterwarnings("ignore", message="The problem has an expression with dimension greater than 2")
+warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+
+from singval.apps.parameterization import parameterize
+from singval.errors import SingvalError
+
+#: name -> parameterize() arguments. k is chosen per model (measured): the smallest of the values
+#: tried for which the phase-I finds a bcd(k) map, so that the bound is active.
+MODELS: dict[str, dict] = {
+    "sphere-s": dict(source="sphere", edge_length_fac=0.1, k=6.0),
+    "sphere": dict(source="sphere", edge_length_fac=0.05, k=4.0),
+    "bunny-s": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
+                    tetwild_options={"epsilon": 0.005, "coarsen": True}, k=10.0),
+    "bunny": dict(source="bunny", edge_length_fac=0.05, k=6.0),
+    "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=20.0),
+}
+
+PAPER_MINUTES_40K = 28.0  # Max Planck, 40k tets, 3-4 iterations, MATLAB + YALMIP + MOSEK (one 3.5 GHz core)
+
+COLUMNS = ["model", "solver", "status", "n_vertices", "n_tets", "k", "f_harmonic", "f_init", "f_our", "decrease_pct",
+           "iterations", "init_iterations", "phase1_solves", "phase1_region_tets", "max_distortion", "flips",
+           "fraction_at_k", "time_total_s", "time_prepare_s", "time_phase1_s", "time_init_compile_s",
+           "time_init_solve_s", "time_our_compile_s", "time_our_solve_s", "error"]
+
+
+def run(name: str, solver: str, log: logging.Logger) -> tuple[dict, list[dict]]:
+    args = dict(MODELS[name])
+    t0 = time.perf_counter()
+    row = {"model": name, "solver": solver, "k": args["k"]}
+    try:
+        res = parameterize(solver=solver, name=name, **args)
+    except SingvalError as exc:
+        row.update(status=type(exc).__name__, error=str(exc)[:300], time_total_s=time.perf_counter() - t0)
+        log.warning("%s / %s failed: %s", name, solver, exc)
+        return row, []
+    e = res.extra
+    tm = e["timing"]
+    row.update(
+        status=res.status, n_vertices=len(res.V), n_tets=len(res.T), f_harmonic=e["f_harmonic"], f_init=e["f_init"],
+        f_our=e["f_our"], decrease_pct=100.0 * (e["f_init"] - e["f_our"]) / e["f_init"], iterations=e["iterations"],
+        init_iterations=e["init_iterations"], phase1_solves=e["phase1_solves"],
+        phase1_region_tets=max(e["phase1_region_tets"], default=0), max_distortion=e["max_distortion"],
+        flips=e["flips"], fraction_at_k=e["fraction_within_1pct_of_k"], time_total_s=res.total_time,
+        time_prepare_s=e["prepare_time"], time_phase1_s=e["phase1_time"],
+        time_init_compile_s=tm.get("init", {}).get("compile", 0.0) + tm.get("init", {}).get("rewrite", 0.0),
+        time_init_solve_s=tm.get("init", {}).get("solve", 0.0),
+        time_our_compile_s=tm.get("dirichlet", {}).get("compile", 0.0) + tm.get("dirichlet", {}).get("rewrite", 0.0),
+        time_our_solve_s=tm.get("dirichlet", {}).get("solve", 0.0), error="")
+    its = []
+    for r in res.iterations:
+        if "compile_time" in r:
+            its.append({"model": name, "solver": solver, "stage": r.get("stage"), "phase": r.get("phase"),
+                        "index": r.get("index"), "objective": r.get("objective"), "status": r.get("status"),
+                        "max_distortion": r.get("max_distortion"), "flips": r.get("flips"),
+                        "rewrite_s": r.get("rewrite_time"), "compile_s": r.get("compile_time"),
+                        "solve_s": r.get("solve_time"), "solver_iterations": r.get("solver_iterations"),
+                        "region_tets": r.get("region_tets")})
+    log.info("%s / %s: %s, %d tets, k %g, f_init %.6f -> f_our %.6f (%d iterations), max distortion %.6f, %d flips, "
+             "%.0f s", name, solver, res.status, len(res.T), args["k"], e["f_init"], e["f_our"], e["iterations"],
+             e["max_distortion"], e["flips"], res.total_time)
+    return row, its
+
+
+def fmt(v, nd=4):
+    if isinstance(v, float):
+        if not np.isfinite(v):
+            return str(v)
+        return f"{v:.{nd}f}" if abs(v) < 1e4 else f"{v:.3g}"
+    return "" if v is None else str(v)
+
+
+def markdown(rows: list[dict], wall: float, argv: list[str]) -> str:
+    lines = ["# Table 1 reproduction: volumetric parameterisation onto a cube (paper §6.1)", "",
+             f"Command: `python benchmarks/{Path(__file__).name} {' '.join(argv)}` — wall time {wall / 60:.1f} min "
+             f"on {platform.machine()} / Python {platform.python_version()} (2 shared cores).", "",
+             "f = Σ|t_j| ||A_j||² (volumes sum to 1; rest mesh scaled to unit volume; cube [-1/2, 1/2]³). "
+             "f_init: closest bcd(k) map to the starting map (phase-I by local repair, then re-anchoring on "
+             "Σ|t_j| ||A_j - A_j^start||²); f_our: Dirichlet energy under the same bcd(k) and boundary constraints, "
+             "from f_init. Max distortion and flips are certified by SVD of the final positions.", "",
+             "| model | solver | #verts | #tets | k | f_init | f_our | decrease | #iter | max σmax/σmin | flips | "
+             "status | time (s) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r.get("error"):
+            lines.append(f"| {r['model']} | {r['solver']} | | | {fmt(r['k'], 1)} | | | | | | | {r['status']} | "
+                         f"{fmt(r.get('time_total_s'), 0)} |")
+            continue
+        lines.append(f"| {r['model']} | {r['solver']} | {r['n_vertices']} | {r['n_tets']} | {fmt(r['k'], 1)} | "
+                     f"{fmt(r['f_init'])} | {fmt(r['f_our'])} | {fmt(r['decrease_pct'], 1)} % | {r['iterations']} | "
+                     f"{fmt(r['max_distortion'], 6)} | {r['flips']} | {r['status']} | {fmt(r['time_total_s'], 0)} |")
+    lines += ["", "## Where the time went (seconds)", "",
+              "| model | solver | prepare (tets, sphere, cube layout) | phase-I | f_init compile | f_init solve | "
+              "f_our compile | f_our solve | f_our solve per iteration |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r.get("error"):
+            continue
+        per = r["time_our_solve_s"] / max(r["iterations"], 1)
+        lines.append(f"| {r['model']} | {r['solver']} | {fmt(r['time_prepare_s'], 1)} | {fmt(r['time_phase1_s'], 1)} | "
+                     f"{fmt(r['time_init_compile_s'], 1)} | {fmt(r['time_init_solve_s'], 1)} | "
+                     f"{fmt(r['time_our_compile_s'], 1)} | {fmt(r['time_our_solve_s'], 1)} | {fmt(per, 1)} |")
+    big = [r for r in rows if not r.get("error") and r["n_tets"] >= 40000]
+    if big:
+        lines += ["", "## Against the paper's 28 min for Max Planck (40k tets)", ""]
+        for r in big:
+            opt = r["time_our_compile_s"] + r["time_our_solve_s"]
+            lines.append(f"- {r['model']} ({r['n_tets']} tets, {r['solver']}): the Dirichlet stage (the paper's "
+                         f"timed part) took {opt / 60:.1f} min = {opt / 60 / PAPER_MINUTES_40K:.2f} × 28 min; "
+                         f"the whole pipeline (tets cached, layout, phase-I, f_init, f_our) {r['time_total_s'] / 60:.1f} "
+                         f"min = {r['time_total_s'] / 60 / PAPER_MINUTES_40K:.2f} × 28 min.")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--models", default=",".join(MODELS), help=f"comma-separated, from {', '.join(MODELS)}")
+    ap.add_argument("--solvers", default="SINGVAL_ADMM")
+    ap.add_argument("--quick", action="store_true", help="the small ball only")
+    ap.add_argument("--out", default=str(HERE / "results" / "table1"))
+    ns = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    logging.getLogger("singval.admm").setLevel(logging.WARNING)
+    log = logging.getLogger("table1")
+    models = ["sphere-s"] if ns.quick else [m.strip() for m in ns.models.split(",") if m.strip()]
+    unknown = [m for m in models if m not in MODELS]
+    if unknown:
+        ap.error(f"unknown model(s) {unknown}; known: {', '.join(MODELS)}")
+    t0 = time.perf_counter()
+    rows, its = [], []
+    for m in models:
+        for s in [x.strip().upper() for x in ns.solvers.split(",") if x.strip()]:
+            row, it = run(m, s, log)
+            rows.append(row)
+            its += it
+    wall = time.perf_counter() - t0
+    out = Path(ns.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out.with_suffix(".csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    if its:
+        with open(out.parent / (out.name + "_iterations.csv"), "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(its[0]))
+            w.writeheader()
+            w.writerows(its)
+    out.with_suffix(".md").write_text(markdown(rows, wall, argv))
+    print(out.with_suffix(".md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

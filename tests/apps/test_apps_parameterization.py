@@ -1,0 +1,205 @@
+"""Volumetric parameterisation onto a cube (paper §6.1, Table 1) on a small sphere: boundary on its faces,
+corners at the corners, f_our <= f_init with a certified bound, and the bad-input errors."""
+
+import numpy as np
+import pytest
+
+from singval.apps.parameterization import (
+    FACE_NAMES,
+    SAMPLES,
+    build_cube_boundary,
+    load_source,
+    parameterize,
+    prepare,
+    sphere_to_cube,
+    spherical_embedding,
+)
+from singval.apps.parameterization.cube import face_masks, face_normals
+from singval.apps.parameterization.refine import (
+    restar_seam_edges,
+    split_edges,
+    split_faces,
+)
+from singval.apps.parameterization.sphere import flipped_on_sphere
+from singval.errors import BoundError, InfeasibleError, MeshError
+from singval.mesh import boundary_faces, cube, element_differentials, signed_volumes
+
+pv = pytest.importorskip("pyvista")
+pytest.importorskip("pytetwild")
+
+K = 8.0  # a 1.1k-tet ball needs about this much at the cube's corners (measured: k = 6 is infeasible)
+EDGE = 0.2
+
+
+def _polydata_arrays(poly):
+    poly = poly.triangulate().clean()
+    return np.asarray(poly.points, dtype=float), poly.faces.reshape(-1, 4)[:, 1:].astype(np.int64)
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return str(tmp_path_factory.mktemp("tets"))
+
+
+@pytest.fixture(scope="module")
+def ball_surface():
+    return _polydata_arrays(pv.Sphere(theta_resolution=10, phi_resolution=10))
+
+
+@pytest.fixture(scope="module")
+def prepared(ball_surface, cache):
+    return prepare(ball_surface, edge_length_fac=EDGE, cache_dir=cache)
+
+
+@pytest.fixture(scope="module")
+def result(ball_surface, cache):
+    return parameterize(ball_surface, edge_length_fac=EDGE, k=K, solver="SINGVAL_ADMM", cache_dir=cache)
+
+
+# ------------------------------------------------------------------------------ the map
+
+def test_boundary_vertices_end_on_their_faces_and_corners_at_corners(result, prepared):
+    cb = prepared.boundary
+    assert np.array_equal(prepared.V, result.V) and np.array_equal(prepared.T, result.T)  # same refined mesh
+    U = result.U
+    for f in range(6):
+        v = np.flatnonzero(cb.mask >> f & 1)
+        assert v.size > 0, FACE_NAMES[f]
+        np.testing.assert_allclose(U[v, f // 2], 0.5 if f % 2 == 0 else -0.5, atol=1e-9)
+    corners = U[cb.corners]
+    np.testing.assert_allclose(np.abs(corners), 0.5, atol=1e-9)
+    assert len({tuple(np.sign(c).astype(int)) for c in corners}) == 8
+    b = np.flatnonzero(cb.mask)
+    assert np.abs(U[b]).max() <= 0.5 + 1e-6  # free coordinates stay inside their squares
+    F = cb.faces
+    nrm = np.cross(U[F[:, 1]] - U[F[:, 0]], U[F[:, 2]] - U[F[:, 0]])
+    assert np.all(np.einsum("ij,ij->i", nrm, face_normals()[cb.labels]) > 0)  # no boundary fold
+
+
+def test_dirichlet_energy_decreases_under_a_certified_bound(result):
+    e = result.extra
+    assert result.status == "certified"
+    assert e["f_our"] <= e["f_init"]
+    A = element_differentials(result.V, result.T, result.U)
+    s = np.linalg.svd(A, compute_uv=False)
+    assert np.max(s[:, 0] / s[:, -1]) <= K * (1 + 1e-4)
+    assert np.all(np.linalg.det(A) > 0)
+    assert e["flips"] == 0 and e["k"] == K
+    vol = np.abs(signed_volumes(result.V, result.T))
+    vol /= vol.sum()
+    assert np.sum(vol * result.per_element["dirichlet"]) == pytest.approx(e["f_our"], rel=1e-10)
+    assert result.objective == pytest.approx(e["f_our"])
+    assert e["iterations"] >= 1 and set(e["timing"]) >= {"init", "dirichlet"}
+
+
+def test_rest_mesh_is_normalised_to_unit_volume(prepared):
+    vol = signed_volumes(prepared.V, prepared.T)
+    assert np.all(vol > 0)
+    assert vol.sum() == pytest.approx(1.0, rel=1e-9)
+
+
+# ------------------------------------------------------------------------------ pieces
+
+def test_sphere_to_cube_lands_on_the_cube_surface_and_masks_edges_and_corners():
+    rng = np.random.default_rng(0)
+    S = rng.normal(size=(200, 3))
+    S /= np.linalg.norm(S, axis=1, keepdims=True)
+    P = sphere_to_cube(S)
+    np.testing.assert_allclose(np.abs(P).max(axis=1), 0.5)
+    special = np.array([[1, 1, 0], [1, -1, 1], [0, 0, -1.0]])
+    m = face_masks(special / np.linalg.norm(special, axis=1, keepdims=True))
+    assert [bin(x).count("1") for x in m] == [2, 3, 1]
+    np.testing.assert_allclose(sphere_to_cube(special / np.linalg.norm(special, axis=1, keepdims=True)),
+                               [[0.5, 0.5, 0.0], [0.5, -0.5, 0.5], [0.0, 0.0, -0.5]], atol=1e-12)
+
+
+def test_spherical_embedding_of_a_sphere_is_an_embedding(ball_surface):
+    V, F = ball_surface
+    c = V[F].mean(axis=1)
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    if np.sum(np.einsum("ij,ij->i", n, c) < 0) > len(F) / 2:
+        F = F[:, ::-1].copy()
+    S, info = spherical_embedding(V, F)
+    np.testing.assert_allclose(np.linalg.norm(S, axis=1), 1.0)
+    assert flipped_on_sphere(S, F) == 0 and info["area_spread"] < 3
+
+
+def test_refinements_keep_every_tet_positive():
+    mesh = cube(3)
+    V, T = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.elements)
+    vol0 = signed_volumes(V, T).sum()
+    V1, T1 = split_edges(V, T, T[:1, :2], np.array([0.3]))
+    V2, T2 = split_faces(V1, T1, T1[:1, 1:])
+    V3, T3, n = restar_seam_edges(V2, T2, T2[:1, :2])
+    for VV, TT in ((V1, T1), (V2, T2), (V3, T3)):
+        vol = signed_volumes(VV, TT)
+        assert np.all(vol > 0)
+        assert vol.sum() == pytest.approx(vol0)
+
+
+def test_cube_layout_puts_every_boundary_triangle_in_one_face(prepared):
+    cb = prepared.boundary
+    F = cb.faces
+    common = cb.mask[F[:, 0]] & cb.mask[F[:, 1]] & cb.mask[F[:, 2]]
+    assert np.all(common == (1 << cb.labels))
+    assert cb.corners.size == 8 and cb.stats["n_edge_vertices"] > 0
+
+
+# ------------------------------------------------------------------------------ bad input
+
+def test_open_surface_names_its_boundary_edges(ball_surface, cache):
+    V, F = ball_surface
+    with pytest.raises(MeshError, match=r"not closed: \d+ boundary edges"):
+        prepare((V, F[3:]), edge_length_fac=EDGE, cache_dir=cache)
+
+
+def test_torus_names_its_genus(cache):
+    V, F = _polydata_arrays(pv.ParametricTorus(u_res=20, v_res=20, w_res=20))
+    with pytest.raises(MeshError, match="genus 1"):
+        prepare((V, F), edge_length_fac=EDGE, cache_dir=cache)
+
+
+def test_two_components_are_refused(ball_surface, cache):
+    V, F = ball_surface
+    with pytest.raises(MeshError, match="2 connected components"):
+        prepare((np.vstack([V, V + 3.0]), np.vstack([F, F + len(V)])), edge_length_fac=EDGE, cache_dir=cache)
+
+
+def test_flat_surface_fails_tetrahedralisation_clearly(cache):
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    with pytest.raises(MeshError, match="tetrahedralisation failed"):
+        prepare((V, np.array([[0, 1, 2], [0, 2, 1]])), edge_length_fac=EDGE, cache_dir=cache)
+
+
+def test_k_too_small_raises_infeasible_with_the_slack(ball_surface, cache):
+    with pytest.raises(InfeasibleError, match=r"distortion <= 1\.5") as info:
+        parameterize(ball_surface, edge_length_fac=EDGE, k=1.5, solver="SINGVAL_ADMM", phase1_max_iters=3,
+                     cache_dir=cache)
+    assert info.value.slack is not None and info.value.slack > 0
+
+
+@pytest.mark.parametrize("k", [1.0, 0.5, float("nan")])
+def test_k_must_exceed_one(ball_surface, k):
+    with pytest.raises(BoundError):
+        parameterize(ball_surface, k=k)
+
+
+def test_unknown_sample_lists_the_known_ones():
+    with pytest.raises(MeshError, match="cow"):
+        load_source("no-such-sample")
+
+
+def test_named_samples_ship_in_installed_wheels():
+    pytest.importorskip("pymeshlab")
+    src = load_source("bone")
+    assert src.F.shape[1] == 3 and "pymeshlab" in src.origin
+    assert set(SAMPLES) >= {"cow", "bone", "bunny", "sphere"}
+
+
+def test_build_cube_boundary_rejects_a_folded_sphere_image(prepared):
+    V, T = prepared.V, prepared.T
+    S = np.zeros_like(V)
+    b = np.unique(boundary_faces(T))
+    S[b] = [0.0, 0.0, 1.0]  # everything at one point: no cube layout
+    with pytest.raises((MeshError, np.linalg.LinAlgError)):
+        build_cube_boundary(V, T, S)
