@@ -1,0 +1,403 @@
+"""``register_surfaces``: the entry point of the non-rigid ICP app (plain arguments, YAML-friendly)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from singval.apps.common import bounds_for
+from singval.apps.nonrigid_icp.correspondence import CorrespondenceOptions
+from singval.apps.nonrigid_icp.enclosing import Embedding, EnclosingMesh, embed, enclosing_mesh
+from singval.apps.nonrigid_icp.features import heat_kernel_signature
+from singval.apps.nonrigid_icp.geometry import Surface, bbox_diagonal, check_source, check_target
+from singval.apps.nonrigid_icp.loops import Workspace, baseline_loop, bsi_loop
+from singval.apps.nonrigid_icp.measures import IsometricDistortion, isometric_distortion
+from singval.apps.nonrigid_icp.rigid import Similarity, rigid_align
+from singval.apps.result import BOUND_VIOLATED, CERTIFIED, MapResult
+from singval.errors import BoundError, MeshError, SingvalError
+from singval.mesh import element_differentials, load_surface
+from singval.metrics import certify
+
+__all__ = ["register_surfaces", "IcpResult", "METHODS"]
+
+log = logging.getLogger("singval.icp")
+
+METHODS = ("bsi", "baseline", "amberg")
+SurfaceInput = tuple[ArrayLike, ArrayLike] | str | os.PathLike
+
+
+@dataclass
+class IcpResult:
+    """A registration of a source surface to a target.
+
+    All positions are in the target's coordinates, except the rest mesh ``map.V`` and the
+    source, which are in the source's.
+
+    Attributes
+    ----------
+    method : str
+        ``"bsi"``, ``"baseline"`` or ``"amberg"``.
+    source : (ndarray (ns, 3), ndarray (ks, 3))
+        The source surface (used vertices only).
+    target : (ndarray (nt, 3), ndarray (kt, 3))
+    deformed : ndarray, shape (ns, 3)
+        ``Φ(S)``: the registered source vertices (faces as the source's).
+    map : MapResult
+        The volumetric map of the enclosing mesh: rest ``V`` (n, 3), ``T`` (m, 4), deformed
+        ``U`` (n, 3), its SVD certificate against bsi(``k_max``) with orientation
+        (``status`` ``"certified"`` or ``"bound_violated"``), the solves in ``iterations``.
+    distortion : IsometricDistortion
+        Per-tet isometric distortion (best global scale) and flips of ``map``.
+    history : list of dict
+        One row per outer iteration (0 = after the rigid alignment): ``fit_rms`` (target →
+        Φ(S) RMS distance, target units), ``fit_rms_source``, ``max_distortion``,
+        ``mean_distortion``, ``flips``, ``k`` (bsi) or ``lambda_r`` (baseline), times.
+    sequence : list of ndarray (ns, 3)
+        ``Φ⁽ⁿ⁾(S)`` for every history row (Figure 9's strip).
+    map_sequence : list of ndarray (n, 3)
+        ``U⁽ⁿ⁾`` for every history row.
+    rigid : Similarity
+        The initial alignment (source → target).
+    embedding : Embedding
+        Source vertices in the rest mesh (``deformed = embedding.B @ map.U``).
+    k_max : float
+    params : dict
+        The arguments of the run.
+    total_time : float
+    """
+
+    method: str
+    source: tuple[NDArray[np.float64], NDArray[np.int64]]
+    target: tuple[NDArray[np.float64], NDArray[np.int64]]
+    deformed: NDArray[np.float64]
+    map: MapResult
+    distortion: IsometricDistortion
+    history: list[dict]
+    sequence: list[NDArray[np.float64]]
+    map_sequence: list[NDArray[np.float64]]
+    rigid: Similarity
+    embedding: Embedding
+    k_max: float
+    params: dict = field(default_factory=dict)
+    total_time: float = 0.0
+
+    @property
+    def certified(self) -> bool:
+        """Whether the volumetric map satisfies bsi(``k_max``) with no flipped tet (from its final positions)."""
+        return self.map.ok
+
+    def summary(self) -> dict:
+        """JSON-ready scalars."""
+        last = self.history[-1] if self.history else {}
+        return {"method": self.method, "certified": self.certified, "max_distortion": self.distortion.max,
+                "mean_distortion": self.distortion.mean, "flips": self.distortion.flips,
+                "fit_rms": last.get("fit_rms"), "fit_rms_source": last.get("fit_rms_source"),
+                "k_max": self.k_max, "n_tets": int(len(self.map.T)), "n_vertices": int(len(self.map.V)),
+                "iterations": len(self.history) - 1, "solver": self.map.solver, "total_time": self.total_time,
+                "params": self.params}
+
+    def render(self, path: str | os.PathLike, **kwargs) -> os.PathLike:
+        """Source, deformed source and target, coloured by isometric distortion (Figure 5/7 style).
+
+        See :func:`singval.apps.nonrigid_icp.figures.render_registration`.
+        """
+        from singval.apps.nonrigid_icp.figures import render_registration
+
+        return render_registration(self, path, **kwargs)
+
+    def render_sequence(self, path: str | os.PathLike, **kwargs) -> os.PathLike:
+        """The deformation sequence strip (Figure 9 style); see :func:`~.figures.render_sequence`."""
+        from singval.apps.nonrigid_icp.figures import render_sequence
+
+        return render_sequence(self, path, **kwargs)
+
+
+def _read_surface(s: SurfaceInput, which: str) -> tuple[NDArray, NDArray]:
+    if isinstance(s, (str, os.PathLike)):
+        return load_surface(s)
+    try:
+        V, F = s
+    except (TypeError, ValueError):
+        raise MeshError(f"{which}: pass a (V, F) pair of arrays or a mesh file path; got {type(s).__name__}.") \
+            from None
+    return np.asarray(V), np.asarray(F)
+
+
+def _rms_radius(V: NDArray) -> float:
+    return float(np.sqrt(np.mean(np.sum((V - V.mean(axis=0)) ** 2, axis=1))))
+
+
+def _features(features, S: Surface, T: Surface, hks_times: int) -> tuple[NDArray | None, NDArray | None]:
+    if features is None:
+        return None, None
+    if isinstance(features, str):
+        if features != "hks":
+            raise SingvalError(f"features must be None, 'hks' or a (source, target) pair of arrays; got {features!r}.")
+        fs, times = heat_kernel_signature(S.V, S.F, n_times=hks_times)
+        ft, _ = heat_kernel_signature(T.V, T.F, times=times)
+        return fs, ft
+    try:
+        fs, ft = (np.asarray(f, dtype=float) for f in features)
+    except (TypeError, ValueError):
+        raise SingvalError("features must be None, 'hks' or a (source, target) pair of arrays.") from None
+    fs = fs.reshape(len(fs), -1) if fs.ndim == 1 else fs
+    ft = ft.reshape(len(ft), -1) if ft.ndim == 1 else ft
+    # one row per input vertex (unused vertices are dropped with the surface) or per used vertex
+    if fs.shape[0] != len(S.kept) and fs.shape[0] > S.kept.max():
+        fs = fs[S.kept]
+    if ft.shape[0] != len(T.kept) and ft.shape[0] > T.kept.max():
+        ft = ft[T.kept]
+    if fs.shape[0] != len(S.kept) or ft.shape[0] != len(T.kept) or fs.shape[1] != ft.shape[1]:
+        raise SingvalError(f"features: need one row per vertex and equal widths; got source {fs.shape} for "
+                           f"{len(S.kept)} used vertices, target {ft.shape} for {len(T.kept)}.")
+    return fs, ft
+
+
+def register_surfaces(
+    source: SurfaceInput,
+    target: SurfaceInput,
+    *,
+    method: Literal["bsi", "baseline", "amberg"] = "bsi",
+    k_max: float = 1.5,
+    delta: float = 0.05,
+    n_iterations: int | None = None,
+    extra_iterations: int = 5,
+    inner_iterations: int = 2,
+    lambda_f: float = 1.0,
+    lambda_s: float = 1e-3,
+    lambda_r_max: float = 1.0,
+    lambda_r_min: float = 1e-4,
+    delta_r: float = 2.0,
+    correspondence: CorrespondenceOptions | dict | None = None,
+    features: None | str | tuple[ArrayLike, ArrayLike] = None,
+    hks_times: int = 8,
+    enclosing: Literal["voxel", "offset"] = "voxel",
+    resolution: int | None = None,
+    max_tets: int = 3000,
+    offset: float = 0.02,
+    edge_length_fac: float = 0.06,
+    mesh: tuple[ArrayLike, ArrayLike] | None = None,
+    rigid: Literal["pca", "centroid", "identity", "none"] | Similarity = "pca",
+    rescale: bool = False,
+    max_scale_ratio: float = 3.0,
+    solver: str | None = None,
+    solver_options: dict | None = None,
+    tolerance: str = "default",
+    amberg_steps: Sequence[Sequence[float]] | None = None,
+    rtol: float = 1e-4,
+    progress: Callable[[dict], None] | None = None,
+) -> IcpResult:
+    """Register ``source`` to ``target`` by deforming a tet mesh that encloses the source (paper §6.2).
+
+    Parameters
+    ----------
+    source : (V (n, 3), F (k, 3)) or path
+        Closed, edge-manifold triangle surface (open is allowed with ``enclosing="voxel"``).
+    target : (V (n', 3), F (k', 3)) or path
+        Triangle surface; may be open, noisy, partial.
+    method : {"bsi", "baseline", "amberg"}
+        bsi-ICP; the baseline (fit + aaap + decreasing arap); or trimesh's
+        ``nricp_amberg`` on the surface (needs ``trimesh`` and ``rtree``), whose result is
+        then given a volumetric map of the same enclosing mesh by least squares.
+    k_max : float, >= 1
+        Final isometric-distortion bound of bsi-ICP (also the bound both other methods
+        are certified against, so their ``map.status`` says whether they meet it).
+    delta : float, > 0
+        ``k⁽ⁿ⁾ = 1 + nΔ``.
+    n_iterations : int, optional
+        Outer ICP iterations; default ``ceil((k_max - 1)/delta) + extra_iterations``.
+        The baseline uses the same number.
+    extra_iterations : int
+        Outer iterations after ``k`` reached ``k_max`` (default count only).
+    inner_iterations : int
+        Re-anchoring solves (bsi) / local-global steps (baseline) per outer iteration.
+    lambda_f, lambda_s : float
+        Weights of the fit (eq. 16; pair weights normalised to sum 1, so ``f_fit`` is a mean
+        squared distance) and of the aaap smoothness (tet volumes normalised to sum 1). Work
+        is done in a frame where the source's bounding-box diagonal is 1, so the defaults
+        do not depend on the input's units. ``lambda_s = 1e-3`` was chosen on the benchmark
+        pairs (1e-4 under-regularises bsi-ICP's tangential sliding, 1e-2 keeps large twists
+        from being fitted; ``benchmarks/icp.py``).
+    lambda_r_max, lambda_r_min, delta_r : float
+        Baseline rigidity schedule ``λ_r⁽ⁿ⁾ = max(λ_r^max / δ_rⁿ, λ_r^min)``, ``δ_r > 1``.
+    correspondence : CorrespondenceOptions or dict, optional
+        Pairing: point-to-point / point-to-plane, rejection, backward-term share.
+    features : None, "hks" or (source (ns, f), target (nt, f)) arrays
+        Weight pairs by descriptor resemblance (heat kernel signature, or given per vertex).
+    hks_times : int
+        HKS time samples.
+    enclosing : {"voxel", "offset"}
+        How the auxiliary tet mesh M is built (:func:`~.enclosing.enclosing_mesh`).
+    resolution, max_tets, offset, edge_length_fac
+        Enclosing-mesh settings (by default a voxel mesh of at most ``max_tets`` tets).
+    mesh : (V (n, 3), T (m, 4)), optional
+        Use this tet mesh as M instead (it should contain the source).
+    rigid : {"pca", "centroid", "identity", "none"} or Similarity
+        Initial alignment (:func:`~.rigid.rigid_align`); ``"none"`` keeps the source where it is.
+    rescale : bool
+        Allow a uniform scale in the initial alignment. Without it, sources and targets whose
+        RMS radii differ by more than ``max_scale_ratio`` are refused.
+    max_scale_ratio : float
+    solver, solver_options, tolerance
+        For bsi's convex solves (:func:`singval.solve`); default SINGVAL_ADMM (4–7× faster
+        than CLARABEL on the ~2.7k-tet benchmark meshes, same results).
+    amberg_steps : sequence of (ws, wl, wn, max_iter), optional
+        trimesh's ``steps`` for ``method="amberg"``.
+    rtol : float
+        Relative tolerance of the certificate.
+    progress : callable, optional
+        Called with each history row.
+
+    Returns
+    -------
+    IcpResult
+
+    Raises
+    ------
+    MeshError
+        Empty or degenerate target; non-manifold (or, for ``"offset"``, open) source; bad mesh.
+    BoundError
+        ``k_max < 1``, ``delta <= 0``, bad λ schedule.
+    SingvalError
+        Scales too different without ``rescale``; unknown method; trimesh missing for ``"amberg"``.
+    """
+    t_start = time.perf_counter()
+    if method not in METHODS:
+        raise SingvalError(f"Unknown method {method!r}; use one of {', '.join(METHODS)}.")
+    if not (isinstance(k_max, (int, float)) and math.isfinite(k_max) and k_max >= 1):
+        raise BoundError(f"k_max must be a finite number >= 1 (1 allows only similarities); got {k_max}.")
+    if not (math.isfinite(delta) and delta > 0):
+        raise BoundError(f"delta (the step of k) must be positive; got {delta}.")
+    if k_max == 1:
+        raise BoundError("k_max = 1 allows only global similarities, which the rigid alignment already gives; "
+                         "use k_max > 1 (e.g. 1.5).")
+    if not (lambda_r_max >= lambda_r_min > 0 and delta_r > 1):
+        raise BoundError(f"baseline schedule needs lambda_r_max >= lambda_r_min > 0 and delta_r > 1; got "
+                         f"{lambda_r_max}, {lambda_r_min}, {delta_r}.")
+    if lambda_f <= 0 or lambda_s < 0:
+        raise BoundError(f"lambda_f must be > 0 and lambda_s >= 0; got {lambda_f}, {lambda_s}.")
+    if inner_iterations < 1 or (n_iterations is not None and n_iterations < 1) or extra_iterations < 0:
+        raise SingvalError("n_iterations and inner_iterations must be >= 1, extra_iterations >= 0.")
+    opt = correspondence if isinstance(correspondence, CorrespondenceOptions) else \
+        CorrespondenceOptions(**(correspondence or {}))
+    opt.check()
+    S = check_source(*_read_surface(source, "source"), closed=(enclosing == "offset" and mesh is None))
+    T = check_target(*_read_surface(target, "target"))
+    if len(T.V) < 4:
+        raise MeshError(f"target surface has only {len(T.V)} vertices; registration needs a surface with at least "
+                        "4 points.")
+    ratio = _rms_radius(T.V) / _rms_radius(S.V)
+    if not rescale and not (1.0 / max_scale_ratio <= ratio <= max_scale_ratio):
+        raise SingvalError(f"source and target sizes differ by a factor {ratio:.3g} (RMS radius), more than "
+                           f"max_scale_ratio = {max_scale_ratio}; rescale one of them, or pass rescale=True to fit a "
+                           "uniform scale in the initial alignment.")
+    n_iter = n_iterations if n_iterations is not None else int(math.ceil((k_max - 1.0) / delta - 1e-9)) + \
+        extra_iterations
+    n_iter = max(int(n_iter), 1)
+
+    fs, ft = _features(features, S, T, hks_times)
+
+    # initial alignment (source -> target frame)
+    if isinstance(rigid, Similarity):
+        X = rigid
+    elif rigid == "none":
+        X = Similarity.identity()
+    else:
+        X = rigid_align(S.V, S.F, T.V, T.F, init=rigid, scale=rescale)
+    # normalised frame: the aligned source's centroid at 0, its bounding-box diagonal 1
+    SA = X.apply(S.V)
+    centre = SA.mean(axis=0)
+    L = bbox_diagonal(SA)
+
+    def norm(Y: NDArray) -> NDArray:
+        return (Y - centre) / L
+
+    # enclosing mesh, built in the source's own coordinates (so caches and voxels do not depend on the target)
+    if mesh is not None:
+        from singval.mesh import validate
+
+        MV, MT = validate(np.asarray(mesh[0], dtype=float), np.asarray(mesh[1]), where="mesh (enclosing)")
+        encl = EnclosingMesh(MV, MT, "given", float("nan"))
+    else:
+        encl = enclosing_mesh(S.V, S.F, method=enclosing, resolution=resolution, max_tets=max_tets, offset=offset,
+                              edge_length_fac=edge_length_fac)
+    emb = embed(encl.V, encl.T, S.V)
+    ws = Workspace(MV=norm(X.apply(encl.V)), MT=encl.T, SV=norm(SA), SF=S.F, TV=norm(T.V), TF=T.F,
+                   embedding=emb, corr=opt, source_features=fs, target_features=ft)
+    log.info("non-rigid ICP (%s): source %d vertices, target %d, enclosing mesh %d vertices / %d tets, %d outer "
+             "iterations", method, len(S.V), len(T.V), len(encl.V), len(encl.T), n_iter)
+    params = {"method": method, "k_max": k_max, "delta": delta, "n_iterations": n_iter,
+              "inner_iterations": inner_iterations, "lambda_f": lambda_f, "lambda_s": lambda_s,
+              "lambda_r_max": lambda_r_max, "lambda_r_min": lambda_r_min, "delta_r": delta_r,
+              "correspondence": asdict(opt), "features": features if isinstance(features, str) or features is None
+              else "given", "enclosing": encl.method, "resolution": resolution, "max_tets": max_tets,
+              "n_tets": int(len(encl.T)), "rescale": rescale,
+              "solver": solver, "tolerance": tolerance}
+
+    if method == "bsi":
+        out = bsi_loop(ws, k_max=k_max, delta=delta, n_iterations=n_iter, inner_iterations=inner_iterations,
+                       lambda_f=lambda_f, lambda_s=lambda_s, solver=solver or "SINGVAL_ADMM",
+                       solver_options=solver_options, tolerance=tolerance, progress=_scaled(progress, L))
+    elif method == "baseline":
+        out = baseline_loop(ws, lambda_r_max=lambda_r_max, lambda_r_min=lambda_r_min, delta_r=delta_r,
+                            n_iterations=n_iter, inner_iterations=inner_iterations, lambda_f=lambda_f,
+                            lambda_s=lambda_s, progress=_scaled(progress, L))
+    else:
+        from singval.apps.nonrigid_icp.amberg import amberg_loop
+
+        out = amberg_loop(ws, steps=amberg_steps, lambda_s=lambda_s, progress=_scaled(progress, L))
+
+    def denorm(Y: NDArray) -> NDArray:
+        return np.asarray(Y) * L + centre
+
+    out.history = [_scaled_row(r, L) for r in out.history]
+    U = denorm(out.U)
+    A = element_differentials(encl.V, encl.T, U)
+    cert = certify(A, rtol=rtol, **bounds_for([("bsi", k_max)], A))
+    status = CERTIFIED if cert.ok and cert.flips == 0 else BOUND_VIOLATED
+    dist = isometric_distortion(encl.V, encl.T, U)
+    extra = {"k_final": out.k, "enclosing": encl.method, "enclosing_spacing": encl.spacing,
+             "embedding_outside": emb.outside, "rigid": {"R": X.R.tolist(), "t": X.t.tolist(), "scale": X.scale},
+             "max_isometric_distortion": dist.max, "mean_isometric_distortion": dist.mean}
+    mres = MapResult(app="nonrigid_icp", V=encl.V, T=encl.T, U=U, certificate=cert, status=status,
+                     objective=out.objective, solver=out.solver, solver_version=out.solver_version,
+                     iterations=out.solves, extra=extra, per_element={"isometric_distortion": dist.per_element},
+                     total_time=time.perf_counter() - t_start)
+    if out.surfaces is not None:  # surface-only method: its own surface, not B @ U
+        seq = [denorm(P) for P in out.surfaces]
+    else:
+        seq = [emb.apply(denorm(Um)) for Um in out.maps]
+    res = IcpResult(method=method, source=(S.V, S.F), target=(T.V, T.F), deformed=seq[-1], map=mres,
+                    distortion=dist, history=out.history, sequence=seq, map_sequence=[denorm(Um) for Um in out.maps],
+                    rigid=X, embedding=emb, k_max=float(k_max), params=params,
+                    total_time=time.perf_counter() - t_start)
+    mres.total_time = res.total_time
+    return res
+
+
+_LENGTH_KEYS = ("fit_rms", "fit_rms_source", "induced_fit_rms")
+
+
+def _scaled_row(row: dict, L: float) -> dict:
+    """A copy of a loop row with lengths in target units (the loops work with diagonal 1)."""
+    out = dict(row)
+    for k in _LENGTH_KEYS:
+        if out.get(k) is not None:
+            out[k] = float(out[k]) * L
+    if out.get("fit_energy") is not None:
+        out["fit_energy"] = float(out["fit_energy"]) * L * L
+    return out
+
+
+def _scaled(progress: Callable[[dict], None] | None, L: float) -> Callable[[dict], None] | None:
+    if progress is None:
+        return None
+    return lambda row: progress(_scaled_row(row, L))
