@@ -37,7 +37,7 @@ def amberg_available() -> tuple[bool, str]:
         import trimesh
         from trimesh.registration import nricp_amberg  # noqa: F401
     except ImportError as exc:
-        return False, f"{exc} (pip install "singval[icp]")"
+        return False, f"{exc} (pip install 'singval[icp]')"
     return True, f"trimesh {trimesh.__version__}"
 
 
