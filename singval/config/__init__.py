@@ -30,6 +30,8 @@ from singval.config.models import (
     JitterSpec,
     MeshAppConfig,
     MeshSpec,
+    NonrigidIcpConfig,
+    ParameterizationConfig,
     QuasiconformalConfig,
     RunConfigBase,
     SolverSpec,
@@ -38,7 +40,8 @@ from singval.config.models import (
 
 __all__ = [
     "APP_MODELS", "CONSTRAINT_NAMES", "ENERGY_NAMES", "GENERATORS", "AppConfig", "BoxSpec", "CertifySpec",
-    "ConstraintSpec", "DeformationConfig", "HandleSpec", "JitterSpec", "MeshAppConfig", "MeshSpec", "Override",
-    "QuasiconformalConfig", "RunConfigBase", "SolverSpec", "TransformSpec", "app_names", "apply_overrides",
-    "config_dict", "key_lines", "load_config", "parse_config", "parse_override",
+    "ConstraintSpec", "DeformationConfig", "HandleSpec", "JitterSpec", "MeshAppConfig", "MeshSpec",
+    "NonrigidIcpConfig", "Override", "ParameterizationConfig", "QuasiconformalConfig", "RunConfigBase", "SolverSpec",
+    "TransformSpec", "app_names", "apply_overrides", "config_dict", "key_lines", "load_config", "parse_config",
+    "parse_override",
 ]

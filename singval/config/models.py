@@ -5,12 +5,14 @@ not compute anything. Adding an application means adding a model here (deriving 
 :class:`RunConfigBase` or :class:`MeshAppConfig`, with ``app: Literal["<name>"]``), listing it in
 :data:`APP_MODELS`, and registering a runner in :mod:`singval.runs.apps`.
 
-Paths (``mesh.file``) are resolved against the folder of the config file, which is passed as
+Paths (``mesh.file``; ``surface``, ``source`` and ``target`` when they are not sample names) are resolved
+against the folder of the config file, which is passed as
 validation context ``{"base_dir": ...}`` by :func:`singval.config.load_config`.
 """
 
 from __future__ import annotations
 
+import difflib
 import itertools
 import math
 import re
@@ -33,6 +35,10 @@ __all__ = [
     "CONSTRAINT_NAMES",
     "ENERGY_NAMES",
     "GENERATORS",
+    "ICP_DEFORMATIONS",
+    "ICP_METHODS",
+    "ICP_SOURCES",
+    "PARAM_SAMPLES",
     "QUAT_NORM_TOL",
     "ROTATION_MATRIX_TOL",
     "AppConfig",
@@ -43,11 +49,17 @@ __all__ = [
     "DeformationLoopSpec",
     "EulerSpec",
     "HandleSpec",
+    "IcpCorrespondenceSpec",
+    "IcpDeformationSpec",
+    "IcpEnclosingSpec",
     "JitterSpec",
     "KarcherMeanConfig",
     "LoopSpec",
     "MeshAppConfig",
     "MeshSpec",
+    "NonrigidIcpConfig",
+    "ParamLoopSpec",
+    "ParameterizationConfig",
     "QuasiconformalConfig",
     "RotationAppConfig",
     "RotationCertifySpec",
@@ -58,6 +70,7 @@ __all__ = [
     "RotationSpec",
     "RunConfigBase",
     "SolverSpec",
+    "TetWildSpec",
     "TransformSpec",
 ]
 
@@ -639,9 +652,212 @@ class RotationExploreConfig(RotationAppConfig):
         return v
 
 
+# ------------------------------------------------------------------------------- surface applications
+# Volumetric parameterisation onto a cube (paper §6.1) and non-rigid ICP (§6.2). Their inputs are closed
+# triangle surfaces: a named sample shipped inside an installed wheel, or a surface file. The sample names
+# are repeated here (this layer imports no numerics) and kept in sync with the apps by a test.
+
+#: Named samples of :func:`singval.apps.parameterization.parameterize` (``parameterization.SAMPLES``).
+PARAM_SAMPLES = ("airplane", "bone", "bunny", "cow", "sphere")
+#: Named sources of the non-rigid ICP pairs (``nonrigid_icp.pairs.SOURCES``).
+ICP_SOURCES = ("bone", "bunny", "cow", "sphere")
+#: Synthetic deformations of the non-rigid ICP pairs (``nonrigid_icp.pairs.DEFORMATIONS``).
+ICP_DEFORMATIONS = ("bend", "twist", "random")
+#: Methods of :func:`singval.apps.nonrigid_icp.register_surfaces` (``nonrigid_icp.METHODS``).
+ICP_METHODS = ("bsi", "baseline", "amberg")
+_SURFACE_SUFFIXES = ".obj, .off, .ply, .stl"
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
+def _surface_ref(v: str, info: ValidationInfo, samples: tuple[str, ...]) -> str:
+    """A named sample (kept as written) or a surface file (resolved against the config's folder)."""
+    if v in samples:
+        return v
+    base = Path((info.context or {}).get("base_dir", "."))
+    raw = Path(v).expanduser()
+    p = (raw if raw.is_absolute() else base / raw).resolve()
+    if p.is_file():
+        return str(p)
+    if not raw.suffix and len(raw.parts) == 1:  # a bare word: meant as a sample name
+        close = difflib.get_close_matches(v, samples, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(f"unknown sample mesh {v!r}{hint}; use one of {', '.join(samples)}, or the path of a "
+                         f"surface file ({_SURFACE_SUFFIXES})")
+    where = "" if raw.is_absolute() else f" (relative paths are relative to the config's folder {base.resolve()})"
+    raise ValueError(f"no such surface file {p}{where}; fix the path, or use a sample: {', '.join(samples)}")
+
+
+class TetWildSpec(_Strict):
+    """More fTetWild options (``pytetwild.tetrahedralize``; part of the tet cache key): ``epsilon`` (envelope
+    size relative to the bounding box) and ``coarsen``."""
+
+    epsilon: Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)] | None = None
+    coarsen: bool | None = None
+
+    def options(self) -> dict[str, Any]:
+        """The options that are set."""
+        return {k: v for k, v in (("epsilon", self.epsilon), ("coarsen", self.coarsen)) if v is not None}
+
+
+class ParamLoopSpec(_Strict):
+    """Re-anchoring limits of the parameterisation: ``max_iters`` for ``f_our`` (Dirichlet), ``init_max_iters``
+    for ``f_init``, ``phase1_max_iters`` per regional phase-I (solved with ``phase1_solver``); ``tol`` the
+    relative objective decrease that stops a loop (null: matched to the solver)."""
+
+    max_iters: Annotated[int, Field(ge=1)] = 20
+    init_max_iters: Annotated[int, Field(ge=1)] = 20
+    phase1_max_iters: Annotated[int, Field(ge=1)] = 30
+    phase1_solver: str = "CLARABEL"
+    tol: Positive | None = None
+
+
+class ParameterizationConfig(RunConfigBase):
+    """Volumetric parameterisation onto the cube ``[-1/2, 1/2]³`` with conformal distortion <= ``k``
+    (paper §6.1, Figure 3, Table 1): :func:`singval.apps.parameterization.parameterize`.
+
+    ``surface``: a sample (:data:`PARAM_SAMPLES`) or a closed genus-0 surface file. ``edge_length_fac``:
+    fTetWild's target edge length relative to the bounding-box diagonal (smaller: more tets);
+    ``max_faces`` decimates the surface first. ``color_by`` picks the scalars of ``figure3.png``.
+    """
+
+    app: Literal["parameterization"]
+    surface: str
+    edge_length_fac: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 0.05
+    max_faces: Annotated[int, Field(ge=100)] | None = None
+    tetwild: TetWildSpec = Field(default_factory=TetWildSpec)
+    k: Finite = 3.0
+    balance_steps: Annotated[int, Field(ge=0)] = 0
+    init: Literal["asap", "ball", "harmonic"] = "asap"
+    loop: ParamLoopSpec = Field(default_factory=ParamLoopSpec)
+    cache: bool = True
+    color_by: Literal["distortion", "dirichlet"] = "distortion"
+
+    @field_validator("surface")
+    @classmethod
+    def _surface(cls, v: str, info: ValidationInfo) -> str:
+        return _surface_ref(v, info, PARAM_SAMPLES)
+
+    @field_validator("k")
+    @classmethod
+    def _k(cls, v: float) -> float:
+        if v <= 1:
+            raise ValueError(f"k must be > 1: no map onto a cube is conformal (k = 1); got {v:g} (Table 1 uses "
+                             "4 to 20)")
+        return v
+
+
+class IcpDeformationSpec(_Strict):
+    """A synthetic target with known correspondence (:func:`singval.apps.nonrigid_icp.make_pair`): the source
+    resampled (``resample`` × its mean edge length; 0 keeps its vertices), a ball of radius ``missing`` ×
+    diagonal cut out, deformed by ``kind`` (bend, twist, random) at ``strength``, moved rigidly
+    (``rotation_deg``, ``translation`` × diagonal), plus Gaussian ``noise`` × diagonal; all seeded."""
+
+    kind: Literal["bend", "twist", "random"]
+    seed: int = 0
+    strength: NonNegative = 1.0
+    noise: NonNegative = 0.002
+    resample: NonNegative = 1.25
+    missing: Annotated[float, Field(ge=0, lt=0.5, allow_inf_nan=False)] = 0.12
+    rotation_deg: Finite = 25.0
+    translation: NonNegative = 0.1
+
+
+class IcpCorrespondenceSpec(_Strict):
+    """Pairing, rejection and weights (``nonrigid_icp.CorrespondenceOptions``, same keys and defaults)."""
+
+    mode: Literal["point", "plane"] = "plane"
+    plane_blend: Annotated[float, Field(ge=0, le=1)] = 0.1
+    target_share: Annotated[float, Field(ge=0, lt=1)] = 0.5
+    reject_distance: Positive | None = 0.1
+    reject_factor: Positive | None = None
+    reject_angle: Positive | None = 60.0
+    reject_boundary: bool = True
+    feature_sigma: Positive | None = None
+
+
+class IcpEnclosingSpec(_Strict):
+    """The auxiliary tet mesh M around the source: a ``voxel`` mesh (at most ``max_tets`` tets, or
+    ``resolution`` cells along the longest axis) or an ``offset`` surface tetrahedralised by fTetWild."""
+
+    method: Literal["voxel", "offset"] = "voxel"
+    resolution: Annotated[int, Field(ge=2)] | None = None
+    max_tets: Annotated[int, Field(ge=6)] = 3000
+    offset: Positive = 0.02
+    edge_length_fac: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 0.06
+
+
+class NonrigidIcpConfig(RunConfigBase):
+    """Non-rigid ICP with bounded isometric distortion (paper §6.2, Figures 5–9):
+    :func:`singval.apps.nonrigid_icp.register_surfaces`.
+
+    ``source``: a sample (:data:`ICP_SOURCES`, decimated to ``source_faces`` triangles) or a surface file.
+    The target is either ``deformation`` (a synthetic target made from the source, with ground truth) or
+    ``target`` (a surface file or sample; no ground truth). ``method``: ``bsi`` (k⁽ⁿ⁾ = 1 + nΔ up to
+    ``k_max``), ``baseline`` (decreasing arap weight ``lambda_r_max / delta_rⁿ`` down to ``lambda_r_min``)
+    or ``amberg`` (trimesh). Every method is certified against bsi(``k_max``) without flips.
+    """
+
+    app: Literal["nonrigid_icp"]
+    source: str
+    source_faces: Annotated[int, Field(ge=0)] = 4000
+    target: str | None = None
+    deformation: IcpDeformationSpec | None = None
+    method: Literal["bsi", "baseline", "amberg"] = "bsi"
+    k_max: Finite = 1.5
+    delta: Positive = 0.05
+    n_iterations: Annotated[int, Field(ge=1)] | None = None
+    extra_iterations: Annotated[int, Field(ge=0)] = 5
+    inner_iterations: Annotated[int, Field(ge=1)] = 2
+    lambda_f: Positive = 1.0
+    lambda_s: NonNegative = 1e-3
+    lambda_r_max: Positive = 1.0
+    lambda_r_min: Positive = 1e-4
+    delta_r: Annotated[float, Field(gt=1, allow_inf_nan=False)] = 2.0
+    correspondence: IcpCorrespondenceSpec = Field(default_factory=IcpCorrespondenceSpec)
+    features: Literal["hks"] | None = None
+    hks_times: Annotated[int, Field(ge=1)] = 8
+    enclosing: IcpEnclosingSpec = Field(default_factory=IcpEnclosingSpec)
+    rigid: Literal["pca", "centroid", "identity", "none"] = "pca"
+    rescale: bool = False
+    max_scale_ratio: Annotated[float, Field(gt=1, allow_inf_nan=False)] = 3.0
+    amberg_steps: list[Annotated[list[NonNegative], Field(min_length=4, max_length=4)]] | None = None
+    sequence_steps: Annotated[int, Field(ge=2)] = 6
+
+    @field_validator("source", "target")
+    @classmethod
+    def _surfaces(cls, v: str | None, info: ValidationInfo) -> str | None:
+        return None if v is None else _surface_ref(v, info, ICP_SOURCES)
+
+    @field_validator("k_max")
+    @classmethod
+    def _k_max(cls, v: float) -> float:
+        if v < 1:
+            raise ValueError(f"k_max must be >= 1 (it bounds σmax/s and s/σmin); got {v:g}")
+        if v == 1:
+            raise ValueError("k_max = 1 allows only global similarities, which the rigid alignment already gives; "
+                             "use k_max > 1 (e.g. 1.5)")
+        return v
+
+    @model_validator(mode="after")
+    def _one_target(self) -> NonrigidIcpConfig:
+        if (self.target is None) == (self.deformation is None):
+            raise ValueError("give exactly one of 'target' (a surface file or sample) or 'deformation' (a synthetic "
+                             "target made from the source, e.g. {kind: bend, seed: 0})"
+                             + ("; got both" if self.target is not None else ""))
+        if self.lambda_r_min > self.lambda_r_max:
+            raise ValueError(f"lambda_r_min ({self.lambda_r_min:g}) must not exceed lambda_r_max "
+                             f"({self.lambda_r_max:g})")
+        if self.amberg_steps is not None and self.method != "amberg":
+            raise ValueError("'amberg_steps' only applies to method: amberg")
+        return self
+
+
 #: Every application model; the union below discriminates on ``app``.
 APP_MODELS: tuple[type[RunConfigBase], ...] = (DeformationConfig, QuasiconformalConfig, RotationGeodesicConfig,
-                                               KarcherMeanConfig, RotationExploreConfig)
+                                               KarcherMeanConfig, RotationExploreConfig, ParameterizationConfig,
+                                               NonrigidIcpConfig)
 
 AppConfig = Annotated[Union[DeformationConfig, QuasiconformalConfig, RotationGeodesicConfig,  # noqa: UP007
-                            KarcherMeanConfig, RotationExploreConfig], Field(discriminator="app")]
+                            KarcherMeanConfig, RotationExploreConfig, ParameterizationConfig, NonrigidIcpConfig],
+                      Field(discriminator="app")]

@@ -5,7 +5,9 @@ decorated with ``@register("<app>", prepare=..., write=...)``. Mesh applications
 :func:`singval.runs.setup.prepare_mesh_app` (rest mesh + handles, checked before anything is
 written) and :func:`singval.runs.outputs.write_map_outputs` (result files of a ``MapResult``).
 The rotation applications use :func:`prepare_rotation_app` (the config's rotation specs as matrices)
-and the writers of :mod:`singval.runs.rotation_outputs`.
+and the writers of :mod:`singval.runs.rotation_outputs`. The surface applications (``parameterization``,
+``nonrigid_icp``) read their surfaces in :func:`prepare_parameterization` / :func:`prepare_icp` and write
+with :mod:`singval.runs.param_outputs` / :mod:`singval.runs.icp_outputs`.
 """
 
 from __future__ import annotations
@@ -19,8 +21,12 @@ from typing import Any
 import numpy as np
 
 from singval.config.models import (
+    ICP_SOURCES,
+    PARAM_SAMPLES,
     DeformationConfig,
     KarcherMeanConfig,
+    NonrigidIcpConfig,
+    ParameterizationConfig,
     QuasiconformalConfig,
     RotationAppConfig,
     RotationExploreConfig,
@@ -28,11 +34,11 @@ from singval.config.models import (
     RotationSpec,
     RunConfigBase,
 )
-from singval.errors import ConfigError
+from singval.errors import ConfigError, SingvalError
 from singval.runs.setup import MeshInputs, prepare_mesh_app
 
-__all__ = ["RUNNERS", "AppRunner", "RotationInputs", "get_runner", "prepare_rotation_app", "register",
-           "rotation_from_spec"]
+__all__ = ["RUNNERS", "AppRunner", "IcpInputs", "ParamInputs", "RotationInputs", "get_runner", "prepare_icp",
+           "prepare_parameterization", "prepare_rotation_app", "register", "rotation_from_spec"]
 
 Progress = Callable[[dict], None]
 
@@ -297,3 +303,182 @@ def run_rotation_explore(cfg: RotationExploreConfig, inputs: RotationInputs, pro
 
     return explore(inputs.rotations, tuple(cfg.shape), n_links=cfg.n_links, solver=cfg.solver.name,
                    warm_start=cfg.warm_start, return_result=True, **_rotation_loop_kwargs(cfg, progress))
+
+
+# ------------------------------------------------------------------------------------ surface applications
+
+
+def _at(source: str, lines: dict | None, *path: str | int) -> str:
+    """``file:line`` of the deepest known key along ``path`` (``file`` alone when none is known)."""
+    lines, probe = lines or {}, tuple(path)
+    while probe and probe not in lines:
+        probe = probe[:-1]
+    return f"{source}:{lines[probe]}" if probe in lines else source
+
+
+def _writer(module: str, name: str) -> Callable[..., dict]:
+    def write(result, cfg, inputs, folder) -> dict:
+        import importlib
+
+        return getattr(importlib.import_module(f"singval.runs.{module}"), name)(result, cfg, inputs, folder)
+
+    write.__name__ = name
+    return write
+
+
+def _check_backend(name: str, where: str, key: str) -> None:
+    from singval.errors import SolverError
+    from singval.solvers.registry import get_backend
+
+    try:
+        get_backend(name)
+    except SolverError as exc:
+        raise ConfigError(f"{where}: {key}: {exc}") from None
+
+
+@dataclass
+class ParamInputs:
+    """The checked input surface of a parameterisation.
+
+    Attributes
+    ----------
+    source : str
+        A sample name or the surface file (what :func:`~singval.apps.parameterization.parameterize` reads).
+    name : str
+        Label of the model (sample name or file stem).
+    surface : dict
+        Topology of the input surface (vertices, faces, boundary edges, components, genus).
+    """
+
+    source: str
+    name: str
+    surface: dict = field(default_factory=dict)
+
+
+def prepare_parameterization(cfg: ParameterizationConfig, *, source: str = "<config>", lines: dict | None = None
+                             ) -> ParamInputs:
+    """Read the surface and check it is closed, connected and genus 0 (bad input -> ConfigError at ``surface``)."""
+    from pathlib import Path
+
+    from singval.apps.parameterization import check_genus0, load_source
+
+    label = cfg.surface if cfg.surface in PARAM_SAMPLES else Path(cfg.surface).stem
+    try:
+        src = load_source(cfg.surface, name=label)
+        info = check_genus0(src.V, src.F, label)
+    except SingvalError as exc:
+        raise ConfigError(f"{_at(source, lines, 'surface')}: surface: {exc}") from None
+    return ParamInputs(source=cfg.surface, name=src.name, surface={"origin": src.origin, **info})
+
+
+def _check_parameterization(cfg: ParameterizationConfig, source: str, lines: dict) -> None:
+    _check_backend(cfg.loop.phase1_solver, _at(source, lines, "loop", "phase1_solver"), "loop.phase1_solver")
+
+
+@register("parameterization", prepare=prepare_parameterization, write=_writer("param_outputs", "write_param_outputs"),
+          check=_check_parameterization)
+def run_parameterization(cfg: ParameterizationConfig, inputs: ParamInputs, progress: Progress):
+    """:func:`singval.apps.parameterization.parameterize` with the config's mesh, bound and loop settings."""
+    from singval.apps.parameterization import parameterize
+
+    lp = cfg.loop
+    return parameterize(inputs.source, edge_length_fac=cfg.edge_length_fac, max_faces=cfg.max_faces,
+                        tetwild_options=cfg.tetwild.options() or None, k=float(cfg.k), solver=cfg.solver.name,
+                        max_iters=lp.max_iters, init_max_iters=lp.init_max_iters, phase1_max_iters=lp.phase1_max_iters,
+                        phase1_solver=lp.phase1_solver, tol=lp.tol, tolerance=cfg.solver.tolerance,
+                        solver_options=dict(cfg.solver.options) or None, balance_steps=cfg.balance_steps,
+                        init=cfg.init, rtol=cfg.certify.rtol, cache=cfg.cache, name=inputs.name, progress=progress)
+
+
+@dataclass
+class IcpInputs:
+    """The surfaces of a non-rigid ICP run.
+
+    Attributes
+    ----------
+    source, target : (ndarray (n, 3), ndarray (k, 3))
+    pair : RegistrationPair or None
+        The synthetic pair (with ground truth ``truth``, ``observed``, ``deformation``) when the config
+        gives ``deformation``; None for a target file.
+    source_label, target_label : str
+    """
+
+    source: tuple[np.ndarray, np.ndarray]
+    target: tuple[np.ndarray, np.ndarray]
+    pair: Any = None
+    source_label: str = "source"
+    target_label: str = "target"
+
+
+def prepare_icp(cfg: NonrigidIcpConfig, *, source: str = "<config>", lines: dict | None = None) -> IcpInputs:
+    """The source and target surfaces: a synthetic pair with ground truth (``deformation``) or two surfaces
+    (``target``). Bad input -> ConfigError naming ``source``, ``target`` or ``deformation``."""
+    from pathlib import Path
+
+    from singval.apps.nonrigid_icp import make_pair
+    from singval.apps.nonrigid_icp.pairs import load_source
+    from singval.mesh import load_surface
+
+    def label(ref: str) -> str:
+        return ref if ref in ICP_SOURCES else Path(ref).stem
+
+    def read(ref: str, key: str):
+        try:
+            return load_source(ref, cfg.source_faces) if ref in ICP_SOURCES else load_surface(ref)
+        except (SingvalError, ValueError) as exc:
+            raise ConfigError(f"{_at(source, lines, key)}: {key}: {exc}") from None
+
+    src_label = label(cfg.source)
+    if cfg.deformation is None:
+        S, T = read(cfg.source, "source"), read(cfg.target, "target")
+        return IcpInputs(source=S, target=T, source_label=src_label, target_label=label(cfg.target))
+    d = cfg.deformation
+    S = read(cfg.source, "source")  # a sample is decimated to source_faces here, as make_pair(name) does
+    try:
+        pair = make_pair(S, d.kind, seed=d.seed, strength=d.strength, noise=d.noise, resample=d.resample,
+                         missing=d.missing, rotation_deg=d.rotation_deg, translation=d.translation,
+                         name=f"{src_label}-{d.kind}")
+    except (SingvalError, ValueError) as exc:
+        raise ConfigError(f"{_at(source, lines, 'deformation')}: deformation: {exc}") from None
+    return IcpInputs(source=pair.source, target=pair.target, pair=pair, source_label=src_label,
+                     target_label=f"{pair.name} (synthetic, seed {d.seed})")
+
+
+def _check_icp(cfg: NonrigidIcpConfig, source: str, lines: dict) -> None:
+    if cfg.method == "amberg":
+        from singval.apps.nonrigid_icp.amberg import amberg_available
+
+        ok, detail = amberg_available()
+        if not ok:
+            raise ConfigError(f"{_at(source, lines, 'method')}: method: amberg needs trimesh and rtree: {detail}; "
+                              "or use method: bsi | baseline")
+
+
+def _icp_progress(progress: Progress) -> Progress:
+    """The ICP's per-outer-iteration rows, labelled for the progress lines (``icp`` n, k or λ_r)."""
+
+    def report(row: dict) -> None:
+        n = int(row.get("iteration", 0))
+        out = {**row, "phase": "icp", "index": n}
+        if row.get("k") is not None:
+            out["outer"] = n
+        progress(out)
+
+    return report
+
+
+@register("nonrigid_icp", prepare=prepare_icp, write=_writer("icp_outputs", "write_icp_outputs"), check=_check_icp)
+def run_nonrigid_icp(cfg: NonrigidIcpConfig, inputs: IcpInputs, progress: Progress):
+    """:func:`singval.apps.nonrigid_icp.register_surfaces` with the config's method, schedule and meshes."""
+    from singval.apps.nonrigid_icp import register_surfaces
+
+    e = cfg.enclosing
+    return register_surfaces(
+        inputs.source, inputs.target, method=cfg.method, k_max=float(cfg.k_max), delta=cfg.delta,
+        n_iterations=cfg.n_iterations, extra_iterations=cfg.extra_iterations, inner_iterations=cfg.inner_iterations,
+        lambda_f=cfg.lambda_f, lambda_s=cfg.lambda_s, lambda_r_max=cfg.lambda_r_max, lambda_r_min=cfg.lambda_r_min,
+        delta_r=cfg.delta_r, correspondence=cfg.correspondence.model_dump(), features=cfg.features,
+        hks_times=cfg.hks_times, enclosing=e.method, resolution=e.resolution, max_tets=e.max_tets, offset=e.offset,
+        edge_length_fac=e.edge_length_fac, rigid=cfg.rigid, rescale=cfg.rescale, max_scale_ratio=cfg.max_scale_ratio,
+        solver=cfg.solver.name, solver_options=dict(cfg.solver.options) or None, tolerance=cfg.solver.tolerance,
+        amberg_steps=cfg.amberg_steps, rtol=cfg.certify.rtol, progress=_icp_progress(progress))
