@@ -17,7 +17,11 @@ from singval.mesh.differentials import (
 from singval.mesh.generate import ball, bar, cube, grid_vertices, rectangle, square
 from singval.mesh.io import load, load_surface, save
 from singval.mesh.mesh import Mesh
-from singval.mesh.tetrahedralize import cached_tetrahedralize, default_cache_dir, tetrahedralize
+from singval.mesh.tetrahedralize import (
+    cached_tetrahedralize,
+    default_cache_dir,
+    tetrahedralize,
+)
 from singval.mesh.topology import (
     SurfaceInfo,
     boundary_faces,

@@ -19,7 +19,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from singval.errors import MeshError
-from singval.mesh._arrays import as_elements, as_vertices, edge_matrices, mean_edge_length
+from singval.mesh._arrays import (
+    as_elements,
+    as_vertices,
+    edge_matrices,
+    mean_edge_length,
+)
 
 __all__ = [
     "barycentric_gradients",

@@ -13,13 +13,13 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-import tempfile
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
+from singval.atomic import atomic_target
 from singval.errors import MeshError
 from singval.mesh._arrays import as_elements, as_vertices
 from singval.mesh.mesh import Mesh
@@ -230,20 +230,10 @@ def save(path: PathLike, V: np.ndarray, T: np.ndarray,
 
     try:
         p.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=f".tmp{p.suffix}", dir=p.parent)
-    except OSError as exc:
-        raise MeshError(f"{p}: cannot write to the folder ({exc}).") from exc
-    os.close(fd)
-    try:
-        with warnings.catch_warnings():
+        with atomic_target(p) as tmp, warnings.catch_warnings():  # the temporary name keeps the extension
             warnings.simplefilter("ignore")
-            meshio.write(tmp, mesh)  # the temporary name keeps the extension
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600
-        os.replace(tmp, p)
-    except BaseException as exc:
-        Path(tmp).unlink(missing_ok=True)
-        if isinstance(exc, Exception):
-            raise MeshError(f"{p}: could not write the mesh ({type(exc).__name__}: {exc}); the earlier "
-                            "file, if any, is unchanged.") from exc
-        raise
+            meshio.write(tmp, mesh)
+    except Exception as exc:
+        raise MeshError(f"{p}: could not write the mesh ({type(exc).__name__}: {exc}); the earlier "
+                        "file, if any, is unchanged.") from exc
     return p

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from singval.atomic import atomic_target
 from singval.errors import MeshError
 from singval.mesh._arrays import as_elements, as_vertices
 from singval.mesh.topology import surface_check
@@ -176,16 +177,10 @@ def _cache_key(V: np.ndarray, F: np.ndarray, params: dict[str, Any]) -> str:
 
 def _atomic_savez(path: Path, **arrays: np.ndarray) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.npz", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_target(path, suffix=".tmp.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def cached_tetrahedralize(V: np.ndarray, F: np.ndarray, edge_length_fac: float = 0.05,

@@ -7,7 +7,12 @@ import warnings
 import numpy as np
 
 from singval.errors import MeshError
-from singval.mesh._arrays import as_elements, as_vertices, edge_matrices, mean_edge_length
+from singval.mesh._arrays import (
+    as_elements,
+    as_vertices,
+    edge_matrices,
+    mean_edge_length,
+)
 
 __all__ = ["remove_unused_vertices", "validate"]
 

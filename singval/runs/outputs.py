@@ -12,7 +12,6 @@ import json
 import logging
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from singval.apps.result import BOUND_VIOLATED, CERTIFIED, MapResult
+from singval.atomic import atomic_target
 from singval.config.models import DeformationConfig, QuasiconformalConfig, RunConfigBase
 
 __all__ = [
@@ -60,16 +60,9 @@ def jsonable(obj: Any) -> Any:
 def write_json(path: str | os.PathLike, data: Any) -> Path:
     """Write JSON atomically (temporary file, then rename); NaN/inf become null."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(jsonable(data), fh, indent=2, allow_nan=False)
-            fh.write("\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    text = json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n"  # fails before anything is written
+    with atomic_target(path, suffix=".tmp") as tmp:
+        tmp.write_text(text, encoding="utf-8")
     return path
 
 

@@ -1,5 +1,10 @@
 """Off-screen rendering of meshes to PNG (pyvista). Not needed by the numerics."""
 
-from singval.viz.render import RenderError, render_mesh, render_surfaces, rendering_available
+from singval.viz.render import (
+    RenderError,
+    render_mesh,
+    render_surfaces,
+    rendering_available,
+)
 
 __all__ = ["RenderError", "render_mesh", "render_surfaces", "rendering_available"]

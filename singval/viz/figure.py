@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
+
+from singval.atomic import atomic_target
 
 __all__ = ["new_figure", "save_png"]
 
@@ -22,13 +23,6 @@ def new_figure(w: float = 8.0, h: float = 4.8):
 def save_png(fig, path: str | os.PathLike) -> Path:
     """Write ``fig`` to ``path`` atomically (temporary file + rename), so a crash never leaves half a PNG."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.png", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_target(path, suffix=".tmp.png") as tmp:
         fig.savefig(tmp, format="png")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path

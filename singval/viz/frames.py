@@ -10,7 +10,7 @@ import numpy as np
 
 from singval.metrics.rotation_checks import angle_deg
 
-__all__ = ["draw_frame", "plot_geodesic", "plot_karcher", "plot_explore"]
+__all__ = ["draw_frame", "plot_explore", "plot_geodesic", "plot_karcher"]
 
 _CORNER_NAMES = ("top-left", "top-right", "bottom-left", "bottom-right")
 
@@ -90,7 +90,8 @@ def plot_geodesic(paths: np.ndarray, slerps: np.ndarray, per_path: Sequence[dict
     per_path : list of dict
         ``slerp_error_deg``, ``step_angles_deg``, ``expected_step_deg``, ``angle_deg``, ``key`` per path.
     """
-    from singval.viz.figure import new_figure as _figure, save_png as _save
+    from singval.viz.figure import new_figure as _figure
+    from singval.viz.figure import save_png as _save
 
     B, n1 = paths.shape[:2]
     n = n1 - 1
@@ -171,7 +172,8 @@ def plot_karcher(R: np.ndarray, w: np.ndarray, mean: np.ndarray, chains: np.ndar
     refs : dict of str -> ndarray (3, 3)
         Reference means (drawn beside ours with their angle to it).
     """
-    from singval.viz.figure import new_figure as _figure, save_png as _save
+    from singval.viz.figure import new_figure as _figure
+    from singval.viz.figure import save_png as _save
 
     k = len(R)
     fig = _figure(11.0, 6.2)
@@ -239,7 +241,8 @@ def plot_explore(ours: np.ndarray, alexa: np.ndarray, b_ours: dict, b_alexa: dic
     """
     from matplotlib.patches import Rectangle
 
-    from singval.viz.figure import new_figure as _figure, save_png as _save
+    from singval.viz.figure import new_figure as _figure
+    from singval.viz.figure import save_png as _save
 
     rows, cols = ours.shape[:2]
     cell = 1.25

@@ -15,12 +15,12 @@ import functools
 import os
 import subprocess
 import sys
-import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from singval.atomic import atomic_target
 from singval.errors import SingvalError
 from singval.mesh._arrays import as_elements, as_vertices
 from singval.mesh.topology import boundary_faces
@@ -119,15 +119,8 @@ def _surface(V: np.ndarray, T: np.ndarray, cell_scalars: np.ndarray | None, scal
 
 def _atomic_screenshot(plotter, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.png", dir=path.parent)
-    os.close(fd)
-    try:
-        plotter.screenshot(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_target(path, suffix=".tmp.png") as tmp:
+        plotter.screenshot(str(tmp))
     return path
 
 
