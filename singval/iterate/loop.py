@@ -187,6 +187,34 @@ def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
         solver=loop.solver_name)
 
 
+def _polish_solver(polish: str | None, name: str, tolerance: str) -> str | None:
+    """The polish solver: ``"auto"`` means Clarabel after SINGVAL_ADMM when ``tolerance="high"``, else none."""
+    if polish == "auto":
+        return "CLARABEL" if name == "SINGVAL_ADMM" and tolerance == "high" else None
+    return None if polish is None else str(polish).upper()
+
+
+def _polish(loop: _Loop, problem: cp.Problem, rewriter: Rewriter, polish_name: str, index: int,
+            good: dict, message: str) -> str:
+    """One more re-anchoring iteration with an accurate solver from the final anchors (kept if it succeeds)."""
+    backend = get_backend(polish_name)
+    scale = rewriter.objective_scale
+    rewriter.objective_scale = float(backend.objective_scale(_n_cones(rewriter)))
+    loop.session = backend.session(rewriter, preset_options(backend.name, "high"), warm_start=False)
+    try:
+        info, _ = loop.one("polish", index)
+    except SolverError as exc:
+        info = None
+        log.warning("polish with %s failed (%s); kept the last iterate", polish_name, exc)
+    finally:
+        rewriter.objective_scale = scale
+    if info is not None and info.status in _OK:
+        return (message + "; " if message else "") + f"polished with {polish_name}"
+    _restore(problem, good)
+    _reanchor(rewriter, _anchored_values(rewriter))
+    return (message + "; " if message else "") + f"polish with {polish_name} failed; kept the last iterate"
+
+
 def solve(
     problem: cp.Problem,
     solver: str | None = None,
@@ -202,6 +230,7 @@ def solve(
     anchor_mode: Literal["auto"] | AnchorMode = "auto",
     objective_scale: float | Literal["auto"] = "auto",
     warm_start: bool = True,
+    polish: str | None = "auto",
     verbose: bool = False,
     callback: Callable[[IterationRecord], None] | None = None,
 ) -> Result:
@@ -243,6 +272,10 @@ def solve(
         ``"auto"`` lets the backend choose (SCS: the number of singular-value matrices).
     warm_start : bool
         Warm-start the solver from the previous iterate (SCS).
+    polish : str or None
+        After the loop, one more iteration with this solver (``"CLARABEL"``, ``"SCS"``...) at its
+        ``high`` preset from the final anchors, for an accurate last point; ``"auto"`` (default) polishes
+        SINGVAL_ADMM results with Clarabel when ``tolerance="high"``. Recorded with phase ``"polish"``.
     verbose : bool
         Solver output.
     callback : callable, optional
@@ -348,6 +381,10 @@ def solve(
             break
         prev_obj = info.objective
         index += 1
+
+    polish_name = _polish_solver(polish, name, tolerance)
+    if polish_name is not None and good is not None and status in ("converged", "max_iters", "stopped"):
+        message = _polish(loop, problem, rewriter, polish_name, index + 1, good, message)
 
     objective = problem.objective.value
     objective = float(objective) if objective is not None else float("nan")

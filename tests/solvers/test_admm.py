@@ -142,3 +142,17 @@ def test_numba_kernels_equal_the_numpy_projections(fixed):
     Z2, s2 = kernels.project_anchored_min3(Y, s, R, fixed)
     np.testing.assert_allclose(Z2, Z1, atol=1e-12)
     np.testing.assert_allclose(s2, s1, atol=1e-12)
+
+
+def test_polish_with_clarabel_takes_one_accurate_last_step():
+    V, T = bar(5, 2, 2)
+    kw = dict(energy="arap", constraint="bcd", k=1.3, init="aaap", max_iters=15, tol=0.0)
+    plain = deform(V, T, bend(V), solver="SINGVAL_ADMM", **kw)
+    polished = deform(V, T, bend(V), solver="SINGVAL_ADMM", tolerance="high", **kw)  # polish="auto" -> Clarabel
+    last = polished.iterations[-1]
+    assert last["phase"] == "polish" and last["status"] == "optimal"
+    assert "polish" not in [r["phase"] for r in plain.iterations]
+    assert polished.status == "certified" and polished.certificate.flips == 0
+    # an interior-point solve of the last convex problem: the bound holds to ~1e-8, not just ADMM's 2e-5
+    assert polished.certificate.distortion.max() <= 1.3 * (1 + 1e-7)
+    assert polished.objective <= plain.objective * (1 + 1e-6)  # one more (exact) descent step
