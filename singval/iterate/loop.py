@@ -229,7 +229,7 @@ def solve(
     solver_options: dict | None = None,
     anchor_mode: Literal["auto"] | AnchorMode = "auto",
     objective_scale: float | Literal["auto"] = "auto",
-    warm_start: bool = True,
+    warm_start: bool = False,
     polish: str | None = "auto",
     verbose: bool = False,
     callback: Callable[[IterationRecord], None] | None = None,
@@ -271,7 +271,10 @@ def solve(
         Factor on the objective inside the solver (values reported unscaled);
         ``"auto"`` lets the backend choose (SCS: the number of singular-value matrices).
     warm_start : bool
-        Warm-start the solver from the previous iterate (SCS).
+        Warm-start SCS from the previous iterate's (x, y, s). Off by default: measured on the bcd bars,
+        re-anchoring changes the LMIs enough that the old duals are a worse start than zero (594 tets:
+        one iteration took 3,050 SCS iterations warm vs 550 cold; 2,016 tets: 1,825 either way over 4
+        iterations, ``benchmarks/results/levers.md``). SINGVAL_ADMM keeps its own state regardless.
     polish : str or None
         After the loop, one more iteration with this solver (``"CLARABEL"``, ``"SCS"``...) at its
         ``high`` preset from the final anchors, for an accurate last point; ``"auto"`` (default) polishes
