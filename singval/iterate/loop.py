@@ -187,6 +187,34 @@ def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
         solver=loop.solver_name)
 
 
+#: relative bound violation above which an ``optimal_inaccurate`` iterate is not accepted
+INACCURATE_VIOLATION_RTOL = 1e-4
+
+
+def _breaks_bounds(problem: cp.Problem, rewriter: Rewriter) -> float | None:
+    """The constraint violation of the current point (re-anchored atoms) if it exceeds the tolerance."""
+    cert = _certify_atoms(problem, rewriter)
+    if cert is None:
+        return None
+    scale = max(1.0, cert.sigma_max) if np.isfinite(cert.sigma_max) else 1.0
+    return cert.max_violation if cert.max_violation > INACCURATE_VIOLATION_RTOL * scale else None
+
+
+def _fallback_point(problem: cp.Problem, rewriter: Rewriter, good: dict | None, start: dict | None) -> dict | None:
+    """The last accepted iterate, or the starting point if it meets the bounds (checked re-anchored)."""
+    if good is not None:
+        return good
+    if start is None or any(v is None for v in start.values()):
+        return None
+    current = _snapshot(problem)
+    _restore(problem, start)
+    _reanchor(rewriter, _anchored_values(rewriter))
+    ok = _breaks_bounds(problem, rewriter) is None
+    _restore(problem, current)
+    _reanchor(rewriter, _anchored_values(rewriter))
+    return start if ok else None
+
+
 def _polish_solver(polish: str | None, name: str, tolerance: str) -> str | None:
     """The polish solver: ``"auto"`` means Clarabel after SINGVAL_ADMM when ``tolerance="high"``, else none."""
     if polish == "auto":
@@ -332,6 +360,7 @@ def solve(
 
     status, message = "max_iters", ""
     prev_obj: float | None = None
+    start = _snapshot(problem)
     good = None
     monotone = True
     index = 0
@@ -366,6 +395,19 @@ def solve(
             message = f"iteration {index}: {name} returned {info.status!r}; kept the last good iterate"
             log.warning(message)
             break
+        if info.status == "optimal_inaccurate":
+            violation = _breaks_bounds(problem, rewriter)
+            fallback = _fallback_point(problem, rewriter, good, start) if violation is not None else None
+            if fallback is not None:
+                # an inaccurate solve (e.g. a first-order method at its iteration limit) that breaks the
+                # bounds is not an improvement: keep the last point that met them
+                _restore(problem, fallback)
+                _reanchor(rewriter, _anchored_values(rewriter))
+                status = "stalled"
+                message = (f"iteration {index}: {name} returned an inaccurate point violating the bounds by "
+                           f"{violation:.3g}; kept the last iterate that met them")
+                log.warning(message)
+                break
         good = _snapshot(problem)
         if prev_obj is not None and info.objective > prev_obj + 10 * tol * max(1.0, abs(prev_obj)):
             monotone = False

@@ -113,3 +113,33 @@ def test_solve_method_and_result_fields():
     assert set(res.totals()) == {"rewrite_time", "compile_time", "solve_time", "reanchor_time"}
     assert len(res.anchors) == 1
     assert res.certificate.sigma_min >= 1 - 1e-6
+
+
+def test_an_inaccurate_point_that_breaks_the_bounds_is_not_accepted(monkeypatch):
+    """A solver that returns 'optimal_inaccurate' with a point outside the bounds (as a first-order
+    method at its iteration limit can): the loop keeps the last point that met them."""
+    from singval.solvers.cvxpy_backend import CvxpySession
+
+    rng = np.random.default_rng(3)
+    T = rng.standard_normal((6, 3, 3)) * 2
+    X = cp.Variable((6, 3, 3))
+    anchor = sv.Anchor(value=sv.project_to_rotations(T), expr=X)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)),
+                      [sv.sigma_max(X) <= 1.5, sv.sigma_min(X, anchor=anchor) >= 0.5])
+    real = CvxpySession.solve
+    calls = []
+
+    def flaky(self, phase1=False):
+        info = real(self, phase1)
+        calls.append(info.status)
+        if len(calls) == 2:  # the second solve: push the point out of the sigma_max bound
+            X.value = X.value * 1.3
+            info.status = "optimal_inaccurate"
+        return info
+
+    monkeypatch.setattr(CvxpySession, "solve", flaky)
+    res = sv.solve(prob, solver="CLARABEL", max_iters=10, tol=0.0)
+    assert res.status == "stalled" and "violating the bounds" in res.message
+    cert = sv.certify(X.value, sigma_max=1.5, sigma_min=0.5, orientation=True)
+    assert cert.ok, cert.summary()  # the first iterate, which met the bounds
+    assert len(calls) == 2

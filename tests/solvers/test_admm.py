@@ -156,3 +156,4 @@ def test_polish_with_clarabel_takes_one_accurate_last_step():
     # an interior-point solve of the last convex problem: the bound holds to ~1e-8, not just ADMM's 2e-5
     assert polished.certificate.distortion.max() <= 1.3 * (1 + 1e-7)
     assert polished.objective <= plain.objective * (1 + 1e-6)  # one more (exact) descent step
+
