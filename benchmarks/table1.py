@@ -41,11 +41,15 @@ from singval.errors import SingvalError
 #: tried for which the phase-I finds a bcd(k) map, so that the bound is active.
 MODELS: dict[str, dict] = {
     "sphere-s": dict(source="sphere", edge_length_fac=0.1, k=6.0),
-    "sphere": dict(source="sphere", edge_length_fac=0.05, k=4.0),
+    "sphere": dict(source="sphere", edge_length_fac=0.05, k=10.0),
+    "sphere-40k": dict(source="sphere", edge_length_fac=0.025, k=10.0),
     "bunny-s": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
                     tetwild_options={"epsilon": 0.005, "coarsen": True}, k=10.0),
-    "bunny": dict(source="bunny", edge_length_fac=0.05, k=6.0),
-    "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=20.0),
+    "bunny": dict(source="bunny", edge_length_fac=0.05, k=20.0),
+    "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=40.0),
+    # cow.obj: fTetWild's boundary has genus 1 at edge 0.05 and 0.035 (a tunnel), so it cannot map to a cube
+    "cow": dict(source="cow", edge_length_fac=0.05, k=10.0),
+    "airplane": dict(source="airplane", edge_length_fac=0.05, k=20.0),
 }
 
 PAPER_MINUTES_40K = 28.0  # Max Planck, 40k tets, 3-4 iterations, MATLAB + YALMIP + MOSEK (one 3.5 GHz core)
@@ -149,6 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--solvers", default="SINGVAL_ADMM")
     ap.add_argument("--quick", action="store_true", help="the small ball only")
     ap.add_argument("--out", default=str(HERE / "results" / "table1"))
+    ap.add_argument("--append", action="store_true", help="keep the other models' rows of an earlier run in --out")
     ns = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     logging.getLogger("singval.admm").setLevel(logging.WARNING)
@@ -158,27 +163,48 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         ap.error(f"unknown model(s) {unknown}; known: {', '.join(MODELS)}")
     t0 = time.perf_counter()
-    rows, its = [], []
+    out = Path(ns.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = _read_rows(out.with_suffix(".csv")) if ns.append else []
+    its = _read_rows(out.parent / (out.name + "_iterations.csv")) if ns.append else []
     for m in models:
         for s in [x.strip().upper() for x in ns.solvers.split(",") if x.strip()]:
             row, it = run(m, s, log)
-            rows.append(row)
-            its += it
-    wall = time.perf_counter() - t0
-    out = Path(ns.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+            rows = [r for r in rows if (r["model"], r["solver"]) != (m, s)] + [row]
+            its = [r for r in its if (r["model"], r["solver"]) != (m, s)] + it
+            _write(out, rows, its, time.perf_counter() - t0, argv)  # after every model: a kill loses one row
+    print(out.with_suffix(".md").read_text())
+    return 0
+
+
+def _read_rows(path: Path) -> list[dict]:
+    """Rows of an earlier run's CSV, numbers parsed back (for ``--append``)."""
+    if not path.exists():
+        return []
+    out = []
+    with open(path, newline="") as fh:
+        for r in csv.DictReader(fh):
+            row = {}
+            for k, v in r.items():
+                try:
+                    row[k] = int(v) if v.lstrip("-").isdigit() else float(v) if v not in ("", "nan") or v == "nan" else v
+                except ValueError:
+                    row[k] = v
+            out.append(row)
+    return out
+
+
+def _write(out: Path, rows: list[dict], its: list[dict], wall: float, argv: list[str]) -> None:
     with open(out.with_suffix(".csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
         w.writeheader()
         w.writerows(rows)
     if its:
         with open(out.parent / (out.name + "_iterations.csv"), "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(its[0]))
+            w = csv.DictWriter(fh, fieldnames=list(its[0]), extrasaction="ignore")
             w.writeheader()
             w.writerows(its)
     out.with_suffix(".md").write_text(markdown(rows, wall, argv))
-    print(out.with_suffix(".md").read_text())
-    return 0
 
 
 if __name__ == "__main__":
