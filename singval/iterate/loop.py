@@ -228,7 +228,7 @@ def _polish(loop: _Loop, problem: cp.Problem, rewriter: Rewriter, polish_name: s
     backend = get_backend(polish_name)
     scale = rewriter.objective_scale
     rewriter.objective_scale = float(backend.objective_scale(_n_cones(rewriter)))
-    loop.session = backend.session(rewriter, preset_options(backend.name, "high"), warm_start=False)
+    loop.session = backend.session(rewriter, preset_options(backend.name, "default"), warm_start=False)
     try:
         info, _ = loop.one("polish", index)
     except SolverError as exc:
@@ -305,8 +305,11 @@ def solve(
         iterations, ``benchmarks/results/levers.md``). SINGVAL_ADMM keeps its own state regardless.
     polish : str or None
         After the loop, one more iteration with this solver (``"CLARABEL"``, ``"SCS"``...) at its
-        ``high`` preset from the final anchors, for an accurate last point; ``"auto"`` (default) polishes
+        default preset from the final anchors, for an accurate last point; ``"auto"`` (default) polishes
         SINGVAL_ADMM results with Clarabel when ``tolerance="high"``. Recorded with phase ``"polish"``.
+        An ``optimal_inaccurate`` iterate that breaks the bounds is never accepted: the loop goes back to
+        the last point that met them and (after SINGVAL_ADMM, or with ``polish`` set) redoes that step
+        with the polish solver (Clarabel by default).
     verbose : bool
         Solver output.
     callback : callable, optional
@@ -361,6 +364,8 @@ def solve(
     status, message = "max_iters", ""
     prev_obj: float | None = None
     start = _snapshot(problem)
+    polish_name = _polish_solver(polish, name, tolerance)
+    polished = False
     good = None
     monotone = True
     index = 0
@@ -400,13 +405,18 @@ def solve(
             fallback = _fallback_point(problem, rewriter, good, start) if violation is not None else None
             if fallback is not None:
                 # an inaccurate solve (e.g. a first-order method at its iteration limit) that breaks the
-                # bounds is not an improvement: keep the last point that met them
+                # bounds is not an improvement: go back to the last point that met them and, after
+                # SINGVAL_ADMM, take that step once more with an accurate solver
                 _restore(problem, fallback)
                 _reanchor(rewriter, _anchored_values(rewriter))
                 status = "stalled"
                 message = (f"iteration {index}: {name} returned an inaccurate point violating the bounds by "
                            f"{violation:.3g}; kept the last iterate that met them")
                 log.warning(message)
+                rescue = polish_name or ("CLARABEL" if name == "SINGVAL_ADMM" else None)
+                if rescue is not None and rescue != name:
+                    message = _polish(loop, problem, rewriter, rescue, index, fallback, message)
+                    polished = True
                 break
         good = _snapshot(problem)
         if prev_obj is not None and info.objective > prev_obj + 10 * tol * max(1.0, abs(prev_obj)):
@@ -427,8 +437,8 @@ def solve(
         prev_obj = info.objective
         index += 1
 
-    polish_name = _polish_solver(polish, name, tolerance)
-    if polish_name is not None and good is not None and status in ("converged", "max_iters", "stopped"):
+    if polish_name is not None and not polished and good is not None and status in ("converged", "max_iters",
+                                                                                      "stopped"):
         message = _polish(loop, problem, rewriter, polish_name, index + 1, good, message)
 
     objective = problem.objective.value

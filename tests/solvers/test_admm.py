@@ -157,3 +157,28 @@ def test_polish_with_clarabel_takes_one_accurate_last_step():
     assert polished.certificate.distortion.max() <= 1.3 * (1 + 1e-7)
     assert polished.objective <= plain.objective * (1 + 1e-6)  # one more (exact) descent step
 
+
+
+def test_an_inaccurate_admm_point_that_breaks_the_bounds_is_redone_with_clarabel(monkeypatch):
+    from singval.solvers.admm.backend import AdmmSession
+
+    real = AdmmSession.solve
+    calls = []
+
+    def flaky(self, phase1=False):
+        info = real(self, phase1)
+        calls.append(info.status)
+        if len(calls) == 2:  # push the map off its handles, as an ADMM stopped early could leave it
+            for v in self.rewriter.problem.variables():
+                v.value = v.value * 1.05
+            info.status = "optimal_inaccurate"
+        return info
+
+    monkeypatch.setattr(AdmmSession, "solve", flaky)
+    V, T = bar(5, 2, 2)
+    res = deform(V, T, bend(V), energy="arap", constraint="bcd", k=1.3, init="aaap", solver="SINGVAL_ADMM",
+                 max_iters=10, tol=0.0)
+    last = res.iterations[-1]
+    assert len(calls) == 2 and last["phase"] == "polish" and last["status"] == "optimal"
+    assert res.status == "certified" and res.certificate.flips == 0
+    assert res.certificate.distortion.max() <= 1.3 * (1 + 1e-6)
