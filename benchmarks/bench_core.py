@@ -178,24 +178,55 @@ def main() -> None:
     ap.add_argument("--iters", type=int, default=3, help="outer (re-anchoring) iterations per run")
     ap.add_argument("--eps", type=float, default=1e-4, help="SCS eps_abs = eps_rel")
     ap.add_argument("--out", default=str(HERE / "results" / "bench_core"))
+    ap.add_argument("--timeout", type=float, default=None, help="seconds per (size, solver) worker")
+    ap.add_argument("--append", action="store_true", help="keep the other rows of an earlier run in --out")
     ap.add_argument("--worker", nargs=2, metavar=("SIZE", "SOLVER"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         print(json.dumps(run_size(args.worker[0], args.worker[1], args.iters, args.eps)))
         return
-    rows: list[dict] = []
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows: list[dict] = _read_csv(out.with_suffix(".csv")) if args.append else []
+    failed: list[str] = []
     for size in args.sizes.split(","):
         for solver in args.solvers.split(","):
             nx, ny, nz = SIZES[size]
             if solver == "CLARABEL" and 6 * (nx - 1) * (ny - 1) * (nz - 1) > args.clarabel_max:
                 continue
             print(f"[bench_core] {size} {solver} ...", file=sys.stderr, flush=True)
-            out = subprocess.run([sys.executable, __file__, "--worker", size, solver, "--iters", str(args.iters),
-                                  "--eps", str(args.eps)], capture_output=True, text=True, check=True)
-            rows += json.loads(out.stdout.strip().splitlines()[-1])
-            print(summarise(rows).splitlines()[-1], file=sys.stderr, flush=True)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                done = subprocess.run([sys.executable, __file__, "--worker", size, solver, "--iters", str(args.iters),
+                                       "--eps", str(args.eps)], capture_output=True, text=True, check=True,
+                                      timeout=args.timeout)
+            except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
+                failed.append(f"{size} {solver}: {type(exc).__name__}")
+                print(f"    failed: {exc}", file=sys.stderr, flush=True)
+                continue
+            new = json.loads(done.stdout.strip().splitlines()[-1])
+            keys = {(r["m"], r["solver"]) for r in new}
+            rows = [r for r in rows if (r["m"], r["solver"]) not in keys] + new
+            _write(out, rows, args, failed)  # after every run: a kill loses only the run in flight
+            for line in summarise(new).splitlines()[2:]:
+                print(line, file=sys.stderr, flush=True)
+    print(out.with_suffix(".md").read_text())
+
+
+def _read_csv(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for k, v in r.items():
+            try:
+                r[k] = int(v) if v.lstrip("-").isdigit() else float(v)
+            except ValueError:
+                pass
+    return rows
+
+
+def _write(out: Path, rows: list[dict], args, failed: list[str]) -> None:
     with open(out.with_suffix(".csv"), "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
         w.writeheader()
@@ -205,9 +236,8 @@ def main() -> None:
             f"{platform.python_version()}. SCS eps_abs = eps_rel = {args.eps:g}, Clarabel tolerances 1e-8. "
             "Times are means per outer iteration; `solve` includes the solver's set-up. "
             "Command: `python benchmarks/bench_core.py " + " ".join(sys.argv[1:]) + "`\n\n")
-    out.with_suffix(".md").write_text(head + summarise(rows) + "\n")
-    print(head + summarise(rows))
-
+    tail = "".join(f"\n- not recorded: {f}" for f in failed)
+    out.with_suffix(".md").write_text(head + summarise(rows) + "\n" + tail + ("\n" if tail else ""))
 
 if __name__ == "__main__":
     main()
