@@ -106,7 +106,7 @@ def run_param(solver: str, quick: bool) -> dict:
 def run_icp(solver: str, quick: bool) -> dict:
     from icp import COMMON
 
-    from singval.apps.nonrigid_icp import isometric_distortion, make_pair, register_surfaces, rigid_align
+    from singval.apps.nonrigid_icp import make_pair, register_surfaces, rigid_align
 
     pair = make_pair("bone", "bend", seed=0)
     opts = dict(COMMON, max_tets=800 if quick else 6000)
@@ -174,6 +174,23 @@ def worker(problem: str, solver: str, quick: bool, size: str | None) -> dict:
     return out
 
 
+def _load_rows(path: Path) -> list[dict]:
+    """Rows of an earlier paper_scale CSV, numbers parsed back."""
+    out = []
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            row = {}
+            for k, v in r.items():
+                if v == "":
+                    continue
+                try:
+                    row[k] = int(v) if v.lstrip("-").isdigit() else float(v)
+                except ValueError:
+                    row[k] = v
+            out.append(row)
+    return out
+
+
 def param_rows_from_table1(path: Path) -> list[dict]:
     """The ≥ 40k-tet rows of a table1.py CSV, in this table's columns (same code path, not re-run)."""
     out = []
@@ -200,6 +217,8 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per (problem, solver) run")
     ap.add_argument("--quick", action="store_true", help="quarter-size problems (smoke test, no timing claims)")
     ap.add_argument("--out", default=str(HERE / "results" / "paper_scale"))
+    ap.add_argument("--rows-from", metavar="CSV", help="start from the rows of an earlier paper_scale CSV (runs "
+                    "nothing else unless --runs is given); param/scaling options still apply")
     ap.add_argument("--scaling-from", metavar="CSV", help="also draw scaling.png from a bench_core.py CSV "
                     "(the bcd_iter problem, measured there)")
     ap.add_argument("--runs", help="only these problem:SOLVER pairs, e.g. eqc_cube:SINGVAL_ADMM,karcher:SCS")
@@ -211,11 +230,11 @@ def main() -> None:
         problem, solver, size = args.worker
         print(json.dumps(worker(problem, solver, args.quick, None if size == "-" else size)))
         return
-    rows = []
-    problems = args.problems.split(",")
-    if args.param_from_table1 and "param" in problems:
-        problems.remove("param")
-        rows += param_rows_from_table1(Path(args.param_from_table1))
+    rows = _load_rows(Path(args.rows_from)) if args.rows_from else []
+    problems = [] if args.rows_from and not args.runs else args.problems.split(",")
+    if args.param_from_table1:
+        problems = [q for q in problems if q != "param"]
+        rows = [r for r in rows if r.get("problem") != "param"] + param_rows_from_table1(Path(args.param_from_table1))
     only = {tuple(x.split(":")) for x in args.runs.split(",")} if args.runs else None
     for problem in problems:
         sizes = args.bcd_sizes.split(",") if problem == "bcd_iter" else ["-"]
@@ -256,7 +275,12 @@ def write(rows: list[dict], out: Path, args) -> None:
         w.writerows(rows)
     lines = [f"# Paper-scale benchmark{' (quick: quarter size, no timing claims)' if args.quick else ''}", "",
              f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}. "
-             f"Command: `python benchmarks/paper_scale.py {' '.join(sys.argv[1:])}`", "",
+             f"Command: `python benchmarks/paper_scale.py {' '.join(sys.argv[1:])}`",
+             *([f"Rows of `{Path(args.rows_from).name}` were measured by an earlier invocation: "
+                "`python benchmarks/paper_scale.py --problems eqc_cube,icp,karcher --runs eqc_cube:SINGVAL_ADMM,"
+                "icp:SINGVAL_ADMM,karcher:CLARABEL,karcher:SCS`, on the 2 cores shared with other benchmarks "
+                "(load 3–5). The paper: MATLAB + YALMIP + MOSEK on one 3.5 GHz core."] if args.rows_from else []),
+             "",
              "| problem | solver | size | wall s | paper s | speed-up | outer its | solves | solver its | rewrite s | "
              "compile s | set-up s | solve s | re-anchor s | certify s | peak RSS GiB | status | certified result |",
              "|" + "---|" * 18]
@@ -284,7 +308,8 @@ def bench_core_points(path: Path) -> list[dict]:
         for r in csv.DictReader(f):
             if r.get("path") == "cvxpy" and r.get("wall"):
                 by.setdefault((int(r["m"]), r["solver"]), []).append(float(r["wall"]))
-    return [dict(problem=f"bcd_iter:{m}", solver=s, size=m, wall=float(np.mean(w))) for (m, s), w in sorted(by.items())]
+    return [dict(problem=f"bcd_iter:{m}", solver=s, size=m, wall=float(np.mean(w)), status="s per iteration",
+                 result=f"from {path.name}") for (m, s), w in sorted(by.items())]
 
 
 def scaling(rows: list[dict], path: Path) -> None:

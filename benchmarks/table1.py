@@ -45,8 +45,10 @@ MODELS: dict[str, dict] = {
     "sphere-40k": dict(source="sphere", edge_length_fac=0.025, k=10.0),
     "bunny-s": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
                     tetwild_options={"epsilon": 0.005, "coarsen": True}, k=10.0),
+    "bunny-s20": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
+                      tetwild_options={"epsilon": 0.005, "coarsen": True}, k=20.0),
     "bunny": dict(source="bunny", edge_length_fac=0.05, k=20.0),
-    "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=40.0),
+    "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=40.0, phase1_solver="SCS"),
     # cow.obj: fTetWild's boundary has genus 1 at edge 0.05 and 0.035 (a tunnel), so it cannot map to a cube
     "cow": dict(source="cow", edge_length_fac=0.05, k=10.0),
     "airplane": dict(source="airplane", edge_length_fac=0.05, k=20.0),
