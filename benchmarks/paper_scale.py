@@ -91,7 +91,7 @@ def run_param(solver: str, quick: bool) -> dict:
 
     from singval.apps.parameterization import parameterize
 
-    name = "bunny-s" if quick else "bunny"
+    name = "sphere-s" if quick else "sphere-40k"
     t0 = time.perf_counter()
     res = parameterize(solver=solver, name=name, **MODELS[name])
     wall = time.perf_counter() - t0
