@@ -45,14 +45,16 @@ MODELS: dict[str, dict] = {
     "sphere-40k": dict(source="sphere", edge_length_fac=0.025, k=10.0),
     "bunny-s": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
                     tetwild_options={"epsilon": 0.005, "coarsen": True}, k=10.0),
-    "bunny-s20": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
-                      tetwild_options={"epsilon": 0.005, "coarsen": True}, k=20.0),
     "bunny": dict(source="bunny", edge_length_fac=0.05, k=20.0),
-    "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=40.0, phase1_solver="SCS"),
+    # bone: k = 20 stalls in phase-I, k = 40 makes Clarabel fail numerically there; k = 60 completes
+    "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=60.0),
     # cow.obj: fTetWild's boundary has genus 1 at edge 0.05 and 0.035 (a tunnel), so it cannot map to a cube
     "cow": dict(source="cow", edge_length_fac=0.05, k=10.0),
     "airplane": dict(source="airplane", edge_length_fac=0.05, k=20.0),
 }
+
+#: the models that complete on this machine (bunny: phase-I too slow / fails, cow: genus 1 after fTetWild)
+DEFAULT_MODELS = ("sphere", "airplane", "bone", "sphere-40k")
 
 PAPER_MINUTES_40K = 28.0  # Max Planck, 40k tets, 3-4 iterations, MATLAB + YALMIP + MOSEK (one 3.5 GHz core)
 
@@ -151,7 +153,8 @@ def markdown(rows: list[dict], wall: float, argv: list[str]) -> str:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--models", default=",".join(MODELS), help=f"comma-separated, from {', '.join(MODELS)}")
+    ap.add_argument("--models", default=",".join(DEFAULT_MODELS),
+                    help=f"comma-separated, from {', '.join(MODELS)} (default: the ones that complete here)")
     ap.add_argument("--solvers", default="SINGVAL_ADMM")
     ap.add_argument("--quick", action="store_true", help="the small ball only")
     ap.add_argument("--out", default=str(HERE / "results" / "table1"))

@@ -176,7 +176,7 @@ def test_validate_every_new_config():
     assert r.exit_code == 0, r.output
     assert r.output.count("OK ") == len(NEW) and "app parameterization" in r.output
     big = {n: load_config(CONFIGS / f"{n}.yaml") for n in NEW}
-    assert big["param_bone"].k == 40 and big["param_bone"].balance_steps == 40  # benchmarks/table1.py's settings
+    assert big["param_bone"].k == 60 and big["param_bone"].balance_steps == 40  # benchmarks/table1.py's settings
     assert big["param_airplane"].k == 20 and big["param_bunny"].k == 20
     assert {c.edge_length_fac for n, c in big.items() if n != "param_sphere"} == {0.05}
 
