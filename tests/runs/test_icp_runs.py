@@ -29,19 +29,10 @@ _CAPTURED: dict = {}
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, run_capturing):
     """configs/icp_sphere_random.yaml, run once (the app's IcpResult is kept for the replay test)."""
     d = tmp_path_factory.mktemp("icp")
-    real = run_apps.RUNNERS["nonrigid_icp"]
-
-    def capture(cfg, inputs, progress):
-        _CAPTURED["result"] = real.run(cfg, inputs, progress)
-        return _CAPTURED["result"]
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(run_apps.RUNNERS, "nonrigid_icp", dataclasses.replace(real, run=capture))
-        o = run_config(CONFIGS / "icp_sphere_random.yaml", out=d / "sphere", quiet=True)
-    return o, json.loads((d / "sphere" / "result.json").read_text())
+    return run_capturing("nonrigid_icp", CONFIGS / "icp_sphere_random.yaml", d / "sphere", _CAPTURED)
 
 
 def read(path: Path, cell: str):

@@ -26,20 +26,12 @@ _CAPTURED: dict = {}
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, run_capturing):
     """configs/param_sphere.yaml, run once (the app's MapResult is kept for the replay tests)."""
     d = tmp_path_factory.mktemp("param")
-    real = run_apps.RUNNERS["parameterization"]
-
-    def capture(cfg, inputs, progress):
-        _CAPTURED["result"] = real.run(cfg, inputs, progress)
-        return _CAPTURED["result"]
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("SINGVAL_CACHE", str(d / "cache"))  # a cold tet cache: fTetWild runs, the user's cache is untouched
-        mp.setitem(run_apps.RUNNERS, "parameterization", dataclasses.replace(real, run=capture))
-        o = run_config(CONFIGS / "param_sphere.yaml", out=d / "sphere", quiet=True)
-    return o, json.loads((d / "sphere" / "result.json").read_text())
+    # a cold tet cache: fTetWild runs, the user's cache is untouched
+    return run_capturing("parameterization", CONFIGS / "param_sphere.yaml", d / "sphere", _CAPTURED,
+                         env={"SINGVAL_CACHE": str(d / "cache")})
 
 
 def differentials(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> np.ndarray:
