@@ -36,6 +36,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from csvrows import read_rows  # noqa: E402
+
 #: vertex grids (nx, ny, nz) giving about the named number of tets (6 per grid cube)
 SIZES = {"2k": (22, 5, 5), "8k": (38, 7, 7), "30k": (60, 10, 10), "60k": (83, 12, 12)}
 
@@ -73,9 +75,9 @@ def aaap_init(fmap, idx, tgt):
 def run_size(size: str, solver: str, iters: int, eps: float) -> list[dict]:
     warnings.filterwarnings("ignore")
     import cvxpy as cp
+    from direct import DirectBcd, solve_clarabel, solve_scs
 
     import singval as sv
-    from direct import DirectBcd, solve_clarabel, solve_scs
     from singval.constraints import bcd, positions
     from singval.energies import arap
     from singval.maps import SimplicialMap
@@ -187,7 +189,7 @@ def main() -> None:
         return
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    rows: list[dict] = _read_csv(out.with_suffix(".csv")) if args.append else []
+    rows: list[dict] = read_rows(out.with_suffix(".csv"), missing_ok=True) if args.append else []
     failed: list[str] = []
     for size in args.sizes.split(","):
         for solver in args.solvers.split(","):
@@ -210,20 +212,6 @@ def main() -> None:
             for line in summarise(new).splitlines()[2:]:
                 print(line, file=sys.stderr, flush=True)
     print(out.with_suffix(".md").read_text())
-
-
-def _read_csv(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    for r in rows:
-        for k, v in r.items():
-            try:
-                r[k] = int(v) if v.lstrip("-").isdigit() else float(v)
-            except ValueError:
-                pass
-    return rows
 
 
 def _write(out: Path, rows: list[dict], args, failed: list[str]) -> None:

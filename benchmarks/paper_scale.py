@@ -40,6 +40,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from csvrows import read_rows  # noqa: E402
+
 #: problems a backend cannot take (SINGVAL_ADMM handles simplicial maps, not free 3x3 matrices)
 UNSUPPORTED = {"karcher": ("SINGVAL_ADMM",)}
 PAPER_SECONDS = {"eqc_cube": 46 * 60, "param": 28 * 60, "icp": 20 * 60, "karcher": 2.0}
@@ -74,8 +76,8 @@ def run_eqc_cube(solver: str, quick: bool) -> dict:
     wall = time.perf_counter() - t0
     tc = time.perf_counter()
     res.certificate  # computed inside; time a fresh certification for the split
-    from singval.metrics import certify
     from singval.mesh import element_differentials
+    from singval.metrics import certify
 
     certify(element_differentials(V, T, res.U), distortion=res.extra["final_k"] * (1 + 1e-12), orientation=True)
     t_cert = time.perf_counter() - tc
@@ -137,9 +139,9 @@ def run_karcher(solver: str, quick: bool) -> dict:
 
 def run_bcd_iter(solver: str, quick: bool, size: str) -> dict:
     import cvxpy as cp
+    from bench_core import aaap_init, bend_targets
 
     import singval as sv
-    from bench_core import aaap_init, bend_targets
     from singval.constraints import bcd, positions
     from singval.energies import arap
     from singval.maps import SimplicialMap
@@ -171,23 +173,6 @@ def worker(problem: str, solver: str, quick: bool, size: str | None) -> dict:
     else:
         out = fn(solver, quick)
     out.update(problem=problem if size is None else f"{problem}:{size}", solver=solver, peak_rss_gib=_peak_gib())
-    return out
-
-
-def _load_rows(path: Path) -> list[dict]:
-    """Rows of an earlier paper_scale CSV, numbers parsed back."""
-    out = []
-    with open(path) as f:
-        for r in csv.DictReader(f):
-            row = {}
-            for k, v in r.items():
-                if v == "":
-                    continue
-                try:
-                    row[k] = int(v) if v.lstrip("-").isdigit() else float(v)
-                except ValueError:
-                    row[k] = v
-            out.append(row)
     return out
 
 
@@ -230,7 +215,7 @@ def main() -> None:
         problem, solver, size = args.worker
         print(json.dumps(worker(problem, solver, args.quick, None if size == "-" else size)))
         return
-    rows = _load_rows(Path(args.rows_from)) if args.rows_from else []
+    rows = read_rows(Path(args.rows_from), drop_empty=True) if args.rows_from else []
     problems = [] if args.rows_from and not args.runs else args.problems.split(",")
     if args.param_from_table1:
         problems = [q for q in problems if q != "param"]

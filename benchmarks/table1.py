@@ -30,9 +30,12 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
 
 warnings.filterwarnings("ignore", message="The problem has an expression with dimension greater than 2")
 warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+
+from csvrows import read_rows  # noqa: E402
 
 from singval.apps.parameterization import parameterize
 from singval.errors import SingvalError
@@ -170,8 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     out = Path(ns.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    rows = _read_rows(out.with_suffix(".csv")) if ns.append else []
-    its = _read_rows(out.parent / (out.name + "_iterations.csv")) if ns.append else []
+    rows = read_rows(out.with_suffix(".csv"), missing_ok=True) if ns.append else []
+    its = read_rows(out.parent / (out.name + "_iterations.csv"), missing_ok=True) if ns.append else []
     for m in models:
         for s in [x.strip().upper() for x in ns.solvers.split(",") if x.strip()]:
             row, it = run(m, s, log)
@@ -180,23 +183,6 @@ def main(argv: list[str] | None = None) -> int:
             _write(out, rows, its, time.perf_counter() - t0, argv)  # after every model: a kill loses one row
     print(out.with_suffix(".md").read_text())
     return 0
-
-
-def _read_rows(path: Path) -> list[dict]:
-    """Rows of an earlier run's CSV, numbers parsed back (for ``--append``)."""
-    if not path.exists():
-        return []
-    out = []
-    with open(path, newline="") as fh:
-        for r in csv.DictReader(fh):
-            row = {}
-            for k, v in r.items():
-                try:
-                    row[k] = int(v) if v.lstrip("-").isdigit() else float(v) if v not in ("", "nan") or v == "nan" else v
-                except ValueError:
-                    row[k] = v
-            out.append(row)
-    return out
 
 
 def _write(out: Path, rows: list[dict], its: list[dict], wall: float, argv: list[str]) -> None:
