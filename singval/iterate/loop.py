@@ -215,10 +215,14 @@ def _fallback_point(problem: cp.Problem, rewriter: Rewriter, good: dict | None, 
     return start if ok else None
 
 
+#: the accurate solver that finishes SINGVAL_ADMM's work (the polish step, and redoing an inaccurate step)
+ADMM_POLISH_SOLVER = "CLARABEL"
+
+
 def _polish_solver(polish: str | None, name: str, tolerance: str) -> str | None:
     """The polish solver: ``"auto"`` means Clarabel after SINGVAL_ADMM when ``tolerance="high"``, else none."""
     if polish == "auto":
-        return "CLARABEL" if name == "SINGVAL_ADMM" and tolerance == "high" else None
+        return ADMM_POLISH_SOLVER if name == "SINGVAL_ADMM" and tolerance == "high" else None
     return None if polish is None else str(polish).upper()
 
 
@@ -413,7 +417,7 @@ def solve(
                 message = (f"iteration {index}: {name} returned an inaccurate point violating the bounds by "
                            f"{violation:.3g}; kept the last iterate that met them")
                 log.warning(message)
-                rescue = polish_name or ("CLARABEL" if name == "SINGVAL_ADMM" else None)
+                rescue = polish_name or (ADMM_POLISH_SOLVER if name == "SINGVAL_ADMM" else None)
                 if rescue is not None and rescue != name:
                     message = _polish(loop, problem, rewriter, rescue, index, fallback, message)
                     polished = True
