@@ -16,10 +16,6 @@ _PHASE_COLOURS = {"init-aaap": "#8c564b", "init-arap": "#9467bd", "start": "#7f7
                   "main": "#1f77b4"}
 
 
-_figure = new_figure
-_save = save_png
-
-
 def _num(v) -> float:
     try:
         x = float(v)
@@ -60,7 +56,7 @@ def plot_convergence(rows: Sequence[dict], path: str | os.PathLike, *, title: st
     -------
     Path
     """
-    fig = _figure()
+    fig = new_figure()
     ax = fig.add_subplot(1, 1, 1)
     ax2 = ax.twinx()
     x = np.arange(len(rows))
@@ -118,7 +114,7 @@ def plot_convergence(rows: Sequence[dict], path: str | os.PathLike, *, title: st
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, Path(path))
+    return save_png(fig, Path(path))
 
 
 def plot_distortion_hist(distortion: np.ndarray, path: str | os.PathLike, *, bound: float | None = None,
@@ -140,7 +136,7 @@ def plot_distortion_hist(distortion: np.ndarray, path: str | os.PathLike, *, bou
     """
     d = np.asarray(distortion, dtype=float)
     fin = d[np.isfinite(d)]
-    fig = _figure(7.0, 4.2)
+    fig = new_figure(7.0, 4.2)
     ax = fig.add_subplot(1, 1, 1)
     if fin.size:
         dmax = float(fin.max())
@@ -163,4 +159,4 @@ def plot_distortion_hist(distortion: np.ndarray, path: str | os.PathLike, *, bou
     ax.set_ylabel("elements")
     ax.set_title((f"{title}\n" if title else "") + stats, fontsize=9)
     fig.tight_layout()
-    return _save(fig, Path(path))
+    return save_png(fig, Path(path))

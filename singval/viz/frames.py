@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from singval.metrics.rotation_checks import angle_deg
+from singval.viz.figure import new_figure, save_png
 
 __all__ = ["draw_frame", "plot_explore", "plot_geodesic", "plot_karcher"]
 
@@ -90,8 +91,6 @@ def plot_geodesic(paths: np.ndarray, slerps: np.ndarray, per_path: Sequence[dict
     per_path : list of dict
         ``slerp_error_deg``, ``step_angles_deg``, ``expected_step_deg``, ``angle_deg``, ``key`` per path.
     """
-    from singval.viz.figure import new_figure as _figure
-    from singval.viz.figure import save_png as _save
 
     B, n1 = paths.shape[:2]
     n = n1 - 1
@@ -104,7 +103,7 @@ def plot_geodesic(paths: np.ndarray, slerps: np.ndarray, per_path: Sequence[dict
     strip_h = (width * 0.96) * (y1 - y0) / (x1 - x0)
     chart_h, top_h, gap_h, bottom_h = 2.5, 1.05, 0.7, 0.55
     height = top_h + strip_h + gap_h + chart_h + bottom_h
-    fig = _figure(width, height)
+    fig = new_figure(width, height)
     top = fig.add_gridspec(1, 1, left=0.02, right=0.98, top=1 - top_h / height,
                            bottom=(bottom_h + chart_h + gap_h) / height)
     charts = fig.add_gridspec(1, 2, left=0.08, right=0.97, top=(bottom_h + chart_h) / height,
@@ -156,7 +155,7 @@ def plot_geodesic(paths: np.ndarray, slerps: np.ndarray, per_path: Sequence[dict
                  f"(tol {tol_deg:g}°); " + (f"raw inner σ in [{_sig(raw['sigma_min'])}, {_sig(raw['sigma_max'])}]"
                                             if np.isfinite(raw["sigma_min"]) else "no inner matrices (n = 1)"),
                  fontsize=10)
-    return _save(fig, Path(path))
+    return save_png(fig, Path(path))
 
 
 def plot_karcher(R: np.ndarray, w: np.ndarray, mean: np.ndarray, chains: np.ndarray, refs: dict, path: Path, *,
@@ -172,11 +171,9 @@ def plot_karcher(R: np.ndarray, w: np.ndarray, mean: np.ndarray, chains: np.ndar
     refs : dict of str -> ndarray (3, 3)
         Reference means (drawn beside ours with their angle to it).
     """
-    from singval.viz.figure import new_figure as _figure
-    from singval.viz.figure import save_png as _save
 
     k = len(R)
-    fig = _figure(11.0, 6.2)
+    fig = new_figure(11.0, 6.2)
     gs = fig.add_gridspec(1, 2, width_ratios=[2.6, 1.0], wspace=0.05, left=0.01, right=0.99, top=0.84, bottom=0.01)
     ax = fig.add_subplot(gs[0, 0])
     ring = 2.7
@@ -225,7 +222,7 @@ def plot_karcher(R: np.ndarray, w: np.ndarray, mean: np.ndarray, chains: np.ndar
                  f"discrete minimiser {_g(facts['angle_to_discrete_minimiser_deg'])}°, to the chordal mean "
                  f"{_g(facts['angle_to_chordal_mean_deg'])}°\n{ball} (radius {facts['enclosing_radius_deg']:.1f}°)",
                  fontsize=9.5)
-    return _save(fig, Path(path))
+    return save_png(fig, Path(path))
 
 
 def plot_explore(ours: np.ndarray, alexa: np.ndarray, b_ours: dict, b_alexa: dict, path: Path, *, title: str,
@@ -241,8 +238,6 @@ def plot_explore(ours: np.ndarray, alexa: np.ndarray, b_ours: dict, b_alexa: dic
     """
     from matplotlib.patches import Rectangle
 
-    from singval.viz.figure import new_figure as _figure
-    from singval.viz.figure import save_png as _save
 
     rows, cols = ours.shape[:2]
     cell = 1.25
@@ -250,7 +245,7 @@ def plot_explore(ours: np.ndarray, alexa: np.ndarray, b_ours: dict, b_alexa: dic
     scale = min(0.62, 10.0 / data_w, 9.0 / data_h)  # inches per data unit
     top_in = 1.25
     width, height = max(2 * data_w * scale + 0.5, 9.5), data_h * scale + top_in + 0.15
-    fig = _figure(width, height)
+    fig = new_figure(width, height)
     grid_spec = fig.add_gridspec(1, 2, left=0.01, right=0.99, top=1 - top_in / height, bottom=0.15 / height,
                                  wspace=0.5 / width)
     size = 0.44
@@ -285,4 +280,4 @@ def plot_explore(ours: np.ndarray, alexa: np.ndarray, b_ours: dict, b_alexa: dic
         ax.set_title(f"{label}\nborders off the geodesics: max {worst:.3g}°", fontsize=9)
     fig.suptitle(f"{title}\nborder cells highlighted, corners grey; per border: max angle off the geodesic "
                  f"between its corners (green: within {tol_deg:g}°)\n{_LEGEND}", fontsize=8.5)
-    return _save(fig, Path(path))
+    return save_png(fig, Path(path))

@@ -80,10 +80,6 @@ def _rel(path: str | None, out: Path) -> str | None:
         return Path(path).absolute().as_uri()
 
 
-def _figure(w: float = 7.5, h: float = 4.6):
-    return new_figure(w, h)
-
-
 def _colours(solvers: Sequence[str]) -> dict[str, Any]:
     from matplotlib import colormaps
 
@@ -97,7 +93,7 @@ def _colours(solvers: Sequence[str]) -> dict[str, Any]:
 def plot_time_vs_size(rows: Sequence[dict], solvers: Sequence[str], with_preset: bool, path: Path) -> Path:
     """Total time vs number of elements per solver (log-log): filled markers solved, hollow not;
     a line through the median solved time per size."""
-    fig = _figure()
+    fig = new_figure(7.5, 4.6)
     ax = fig.add_subplot(1, 1, 1)
     col = _colours(solvers)
     for i, s in enumerate(solvers):
@@ -133,7 +129,7 @@ def plot_performance_profile(by_problem: dict, solvers: Sequence[str], path: Pat
     """Dolan–Moré profile: fraction of problems each solver solves within a factor τ of the fastest."""
     ratios, tau_max = performance_profile(by_problem, solvers)
     n = len(by_problem)
-    fig = _figure()
+    fig = new_figure(7.5, 4.6)
     ax = fig.add_subplot(1, 1, 1)
     col = _colours(solvers)
     hi = max(2.0, tau_max * 1.25)
@@ -159,7 +155,7 @@ def plot_performance_profile(by_problem: dict, solvers: Sequence[str], path: Pat
 def plot_distortion(rows: Sequence[dict], solvers: Sequence[str], with_preset: bool, path: Path) -> Path:
     """Left: per-element distortion σmax/σmin of the solved runs per solver (each run's 0..100
     percentiles, pooled). Right: max distortion of each run, divided by its bound when it has one."""
-    fig = _figure(10.0, 4.6)
+    fig = new_figure(10.0, 4.6)
     ax1 = fig.add_subplot(1, 2, 1)
     ax2 = fig.add_subplot(1, 2, 2)
     col = _colours(solvers)
