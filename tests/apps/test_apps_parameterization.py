@@ -1,6 +1,9 @@
 """Volumetric parameterisation onto a cube (paper §6.1, Table 1) on a small sphere: boundary on its faces,
 corners at the corners, f_our <= f_init with a certified bound, and the bad-input errors."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -36,14 +39,28 @@ def _polydata_arrays(poly):
     return np.asarray(poly.points, dtype=float), poly.faces.reshape(-1, 4)[:, 1:].astype(np.int64)
 
 
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return str(tmp_path_factory.mktemp("tets"))
+#: fTetWild's mesh of the ball at EDGE, recorded once (tests/apps/data/ball_tets.npz, 778 tets). fTetWild is not
+#: deterministic, even single-threaded: its meshes of this ball range over ~590-810 tets from run to run, and
+#: some of them need k > K at the cube's corners, which made the map tests fail at random.
+BALL_TETS = Path(__file__).resolve().parent / "data" / "ball_tets.npz"
 
 
 @pytest.fixture(scope="module")
 def ball_surface():
     return _polydata_arrays(pv.Sphere(theta_resolution=10, phi_resolution=10))
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory, ball_surface):
+    """A tet cache whose entry for the ball is the recorded mesh; other surfaces still go through fTetWild."""
+    d = str(tmp_path_factory.mktemp("tets"))
+    tw = sys.modules["singval.mesh.tetrahedralize"]
+    with np.load(BALL_TETS) as z:
+        recorded = (z["V"].astype(np.float64), z["T"].astype(np.int64))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(tw, "tetrahedralize", lambda V, F, **kw: recorded)
+        prepare(ball_surface, edge_length_fac=EDGE, cache_dir=d)  # writes the cache entry under its real key
+    return d
 
 
 @pytest.fixture(scope="module")
