@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import textwrap
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from singval.apps.parameterization import prepare
 from singval.config import load_config
 from singval.runs import apps as run_apps
 from singval.runs import run_config
@@ -23,15 +25,26 @@ CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 NEW = ["param_sphere", "param_bone", "param_airplane", "param_bunny"]
 FILES = {"result.json", "run.log", "mesh.vtu", "convergence.png", "distortion_hist.png", "figure3.png", ".singval-run"}
 _CAPTURED: dict = {}
+#: fTetWild's mesh of the "sphere" sample at param_sphere.yaml's edge length, recorded once (2,141 tets)
+SPHERE_TETS = Path(__file__).resolve().parent / "data" / "sphere_tets.npz"
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory, run_capturing):
     """configs/param_sphere.yaml, run once (the app's MapResult is kept for the replay tests)."""
     d = tmp_path_factory.mktemp("param")
-    # a cold tet cache: fTetWild runs, the user's cache is untouched
-    return run_capturing("parameterization", CONFIGS / "param_sphere.yaml", d / "sphere", _CAPTURED,
-                         env={"SINGVAL_CACHE": str(d / "cache")})
+    env = {"SINGVAL_CACHE": str(d / "cache")}  # the user's cache is untouched
+    # fTetWild is not deterministic (even single-threaded): some of its meshes of this sphere need k > 6 in
+    # phase-I, which failed this test at random. The cache gets one recorded mesh (data/sphere_tets.npz).
+    tw = sys.modules["singval.mesh.tetrahedralize"]
+    with np.load(SPHERE_TETS) as z:
+        recorded = (z["V"].astype(np.float64), z["T"].astype(np.int64))
+    with pytest.MonkeyPatch.context() as mp:
+        for key, value in env.items():
+            mp.setenv(key, value)
+        mp.setattr(tw, "tetrahedralize", lambda V, F, **kw: recorded)
+        prepare("sphere", edge_length_fac=load_config(CONFIGS / "param_sphere.yaml").edge_length_fac)
+    return run_capturing("parameterization", CONFIGS / "param_sphere.yaml", d / "sphere", _CAPTURED, env=env)
 
 
 def differentials(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> np.ndarray:
