@@ -162,15 +162,30 @@ class _Loop:
         return self.step_tol is not None and step is not None and step <= self.step_tol
 
 
+#: phase-I counts as stalled when its slack fell by less than this fraction over this many iterations
+#: (measured on the decimated bunny at k = 20: 0.0284 -> 0.0274 -> ... -> 0.0180 over 25 solves of a
+#: region, where a larger region then took it to 0.0094 in one)
+PHASE1_STALL_WINDOW = 3
+PHASE1_STALL_DECREASE = 0.05
+
+
 def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
     """Minimise the σmin slacks with re-anchoring until they vanish; return the slack reached."""
     if not loop.rewriter.slacks and not any(isinstance(a, SigmaMin) for a in loop.rewriter.atoms):
         raise InfeasibleError("The problem is infeasible and has no sigma_min terms to relax: "
                               "check the other constraints (bounds, positions).", slack=None, solver=loop.solver_name)
     best = np.inf
-    prev = None
+    history: list[float] = []
     for it in range(max_iters):
-        info, rec = loop.one("phase1", it)
+        try:
+            info, rec = loop.one("phase1", it)
+        except SolverError as exc:
+            if not np.isfinite(best):
+                raise
+            # the anchors stay those of the last phase-I iterate that solved
+            raise InfeasibleError(
+                f"Phase-I stopped at total slack {best:.3g} > {slack_tol:g}: {loop.solver_name} failed in phase-I "
+                f"iteration {it} ({exc}).", slack=float(best), solver=loop.solver_name) from exc
         if info.status not in _OK:
             raise InfeasibleError(
                 f"Phase-I failed (solver status {info.status!r}): the constraints other than sigma_min bounds "
@@ -178,13 +193,28 @@ def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
         best = min(best, info.objective)
         if info.objective <= slack_tol:
             return info.objective
-        if prev is not None and prev - info.objective <= loop.tol * max(1.0, abs(info.objective)):
+        history.append(info.objective)
+        if len(history) > 1 and history[-2] - history[-1] <= loop.tol * max(1.0, abs(history[-1])):
             break
-        prev = info.objective
+        if (len(history) > PHASE1_STALL_WINDOW
+                and history[-1] > (1.0 - PHASE1_STALL_DECREASE) * history[-1 - PHASE1_STALL_WINDOW]):
+            break
     raise InfeasibleError(
         f"Phase-I stopped at total slack {best:.3g} > {slack_tol:g}: no anchors found that make the "
         "sigma_min bounds feasible; loosen the bounds or start from a better map.", slack=float(best),
         solver=loop.solver_name)
+
+
+#: times phase-I is resumed (towards a slack this factor times smaller) when the main problem is still
+#: infeasible after it: its default target (``tol`` per slack entry, summed) can leave a few tets a little
+#: outside the bound (the bunny's repair regions: slack 1.5e-3 against a target of 3.4e-3, then infeasible)
+PHASE1_RESUMES = 3
+PHASE1_RESUME_FACTOR = 1e-3
+
+
+def _may_resume(slack: float | None, resumes: int) -> bool:
+    """Whether the loop may run (``slack is None``) or resume phase-I."""
+    return slack is None or (slack > 0 and resumes < PHASE1_RESUMES)
 
 
 #: relative bound violation above which an ``optimal_inaccurate`` iterate is not accepted
@@ -362,6 +392,7 @@ def solve(
     has_min = any(isinstance(a, SigmaMin) for a in rewriter.atoms)
 
     slack = None
+    resumes = 0
     if phase1 == "always" and has_min:
         slack = _phase1(loop, phase1_max_iters, phase1_tol)
 
@@ -379,18 +410,29 @@ def solve(
         except SolverError as exc:
             # A solver that fails outright on the first solve usually met an infeasible problem
             # (interior-point methods can stall instead of certifying infeasibility): repair the
-            # anchors with phase-I once, then retry; otherwise report the failure.
-            if good is not None or slack is not None or phase1 == "never" or not has_min:
+            # anchors with phase-I, then retry; otherwise report the failure.
+            if good is not None or phase1 == "never" or not has_min or not _may_resume(slack, resumes):
                 raise
-            log.warning("first solve failed (%s); trying phase-I", exc)
+            log.warning("first solve failed (%s); %s phase-I", exc, "trying" if slack is None else "resuming")
+            if slack is not None:
+                resumes += 1
+                phase1_tol = min(phase1_tol, slack) * PHASE1_RESUME_FACTOR
             slack = _phase1(loop, phase1_max_iters, phase1_tol)
             continue
         if info.status in _INFEASIBLE and good is None:
-            if phase1 == "never" or not has_min or slack is not None:
+            if phase1 == "never" or not has_min or not _may_resume(slack, resumes):
                 raise InfeasibleError(
                     f"The convex problem is {info.status} with the initial anchors"
                     + ("" if has_min else " (and has no sigma_min terms to relax)")
+                    + ("" if slack is None else f" (after phase-I reached total slack {slack:.3g})")
                     + "; use phase1='auto' or start from a feasible map.", slack=slack, solver=name)
+            if slack is not None:
+                # phase-I stopped at a small positive slack that the main problem cannot absorb:
+                # carry on from its anchors towards a much smaller slack
+                resumes += 1
+                phase1_tol = min(phase1_tol, slack) * PHASE1_RESUME_FACTOR
+                log.info("main problem still %s after phase-I (slack %.3g): resuming phase-I to %.3g", info.status,
+                         slack, phase1_tol)
             slack = _phase1(loop, phase1_max_iters, phase1_tol)
             continue  # retry the main problem from the repaired anchors
         if info.status not in _OK:

@@ -143,3 +143,57 @@ def test_an_inaccurate_point_that_breaks_the_bounds_is_not_accepted(monkeypatch)
     cert = sv.certify(X.value, sigma_max=1.5, sigma_min=0.5, orientation=True)
     assert cert.ok, cert.summary()  # the first iterate, which met the bounds
     assert len(calls) == 2
+
+
+def two_fixed_columns_problem(seed):
+    """Targets rotated by 170° with two columns fixed: phase-I's first anchors leave the main problem infeasible."""
+    rng = np.random.default_rng(seed)
+    axes = rng.standard_normal((6, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    T = Rotation.from_rotvec(np.radians(170) * axes).as_matrix() * 1.5
+    X = cp.Variable((6, 3, 3))
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)), [X[:, :, :2] == T[:, :, :2], sv.sigma_min(X) >= 1.4])
+    return prob, X
+
+
+def test_phase1_resumes_when_the_main_problem_is_still_infeasible(monkeypatch):
+    """A slack target so loose that phase-I stops after one solve (slack > 0): the main problem is still
+    infeasible there, so the loop carries on with phase-I instead of giving up."""
+    import singval.iterate.loop as loop_mod
+
+    prob, X = two_fixed_columns_problem(0)
+    res = sv.solve(prob, solver="CLARABEL", phase1_tol=1e6)
+    phases = [r.phase for r in res.iterations]
+    first = phases.index("phase1")
+    assert "start" in phases[first:]  # infeasible after the first phase-I, then resumed
+    assert sv.certify(X.value, sigma_min=1.4, orientation=True).ok
+    assert res.objective == pytest.approx(0.0, abs=1e-4)
+
+    monkeypatch.setattr(loop_mod, "PHASE1_RESUMES", 0)
+    prob, X = two_fixed_columns_problem(0)
+    with pytest.raises(InfeasibleError, match="after phase-I reached total slack"):
+        sv.solve(prob, solver="CLARABEL", phase1_tol=1e6)
+
+
+def test_a_solver_failure_inside_phase1_reports_the_slack_reached(monkeypatch):
+    """Clarabel failing numerically in a later phase-I solve (seen on the bunny) is a phase-I failure with
+    the slack of the last solve that worked, not a bare solver crash."""
+    from singval.errors import SolverError
+    from singval.solvers.cvxpy_backend import CvxpySession
+
+    prob, X, T = infeasible_start_problem(6)
+    real = CvxpySession.solve
+    slacks = []
+
+    def failing(self, phase1=False):
+        if phase1 and slacks:
+            raise SolverError("CLARABEL failed (simulated)", solver="CLARABEL")
+        info = real(self, phase1)
+        if phase1:
+            slacks.append(info.objective)
+        return info
+
+    monkeypatch.setattr(CvxpySession, "solve", failing)
+    with pytest.raises(InfeasibleError, match="failed in phase-I iteration 1") as info:
+        sv.solve(prob, solver="CLARABEL")
+    assert info.value.slack == pytest.approx(slacks[0]) and slacks[0] > 0
