@@ -220,3 +220,46 @@ def test_build_cube_boundary_rejects_a_folded_sphere_image(prepared):
     S[b] = [0.0, 0.0, 1.0]  # everything at one point: no cube layout
     with pytest.raises((MeshError, np.linalg.LinAlgError)):
         build_cube_boundary(V, T, S)
+
+
+# ------------------------------------------------------------------------------ phase-I through a ladder of bounds
+
+def _stretched(dist):
+    """Differentials diag(d, 1, 1): conformal distortion d (negative d: flipped)."""
+    return np.stack([np.diag([d, 1.0, 1.0]) for d in dist])
+
+
+def test_k_ladder_steps_down_to_k_by_at_most_the_ratio():
+    from singval.apps.parameterization.repair import k_ladder
+
+    lad = k_ladder(_stretched([1.0, 3.0, 500.0]), 5.0, ratio=2.5, top=40.0)
+    assert lad[0] == pytest.approx(200.0) and lad[-1] == 5.0  # min(top k, worst)
+    steps = np.array(lad[:-1]) / np.array(lad[1:])
+    assert np.all(steps > 1) and np.all(steps <= 2.5 + 1e-12)
+    assert len(lad) == 1 + int(np.ceil(np.log(40) / np.log(2.5)))
+    # a flipped tet meets no bound: start at top k, however mild the others are
+    assert k_ladder(_stretched([1.0, -2.0]), 5.0, ratio=2.5, top=40.0)[0] == pytest.approx(200.0)
+    assert k_ladder(_stretched([1.0, 4.0]), 5.0) == [5.0]  # already within k
+    assert k_ladder(_stretched([1.0, 11.0]), 5.0, ratio=2.5) == [5.0]  # one step is close enough
+    assert k_ladder(_stretched([1.0, 500.0]), 5.0, ratio=1.0) == [5.0]  # no ladder asked for
+
+
+def test_repair_through_a_ladder_meets_k_by_svd(prepared):
+    from singval.apps.parameterization.repair import repair
+
+    V, T = prepared.V, prepared.T
+    verts, axes, vals = prepared.boundary.constraints()
+    U0 = prepared.U_harmonic
+    A0 = element_differentials(V, T, U0)
+    assert np.any(np.linalg.det(A0) <= 0) or np.max(_distortion(A0)) > 2 * K  # the start needs real repair
+    U, info = repair(V, T, U0, K, (verts, axes, vals), ladder_ratio=1.6, ladder_top=3.0)
+    assert len(info["ladder"]) > 2 and info["ladder"][-1] == K
+    A = element_differentials(V, T, U)
+    assert np.all(np.linalg.det(A) > 0)
+    assert np.max(_distortion(A)) <= K * (1 + 1e-6)
+    np.testing.assert_allclose(U[verts, axes], vals, atol=1e-7)  # boundary still on its cube faces
+
+
+def _distortion(A):
+    s = np.linalg.svd(A, compute_uv=False)
+    return s[:, 0] / s[:, -1]

@@ -8,7 +8,14 @@ grows them by ``rings`` vertex rings, and solves :func:`singval.solve`'s phase-I
 iterations of "stay close to the current map") on that region only, with the vertices it shares with
 the rest of the mesh held fixed and the boundary vertices on their cube faces. Tets outside the region
 do not move, so after a successful round the whole map meets the bound; a failed region is grown and
-tried again.
+tried again (also when the conic solver fails numerically on it).
+
+A starting map with flips and tets distorted by 10³–10⁴ (the bunny's ears, squeezed by the near-conformal
+sphere map) is repaired through a ladder of bounds ``k_1 > k_2 > ... > k`` (:func:`k_ladder`): the first
+stage only has to unflip tets under a loose bound, and every later stage starts from a flip-free map that
+meets the previous, slightly larger bound. Measured on the decimated bunny (4,613 tets): straight at
+k = 20 phase-I stalled at total slack 0.048, at k = 40 Clarabel failed numerically; through 400 → 100 → 40
+each stage succeeded (168 s, 64 s, 325 s).
 """
 
 from __future__ import annotations
@@ -22,11 +29,11 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from singval.constraints import bcd, fix_coordinates, positions
-from singval.errors import InfeasibleError
+from singval.errors import InfeasibleError, SolverError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
 
-__all__ = ["repair", "violating"]
+__all__ = ["k_ladder", "repair", "violating"]
 
 log = logging.getLogger("singval.parameterization")
 
@@ -37,6 +44,39 @@ def violating(A: NDArray[np.float64], k: float, margin: float = 1e-3) -> NDArray
     det = np.linalg.det(A)
     with np.errstate(divide="ignore", invalid="ignore"):
         return (det <= 0) | ~(s[:, 0] / s[:, -1] <= k * (1 - margin))
+
+
+def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 40.0) -> list[float]:
+    """Decreasing bounds ``[k_1, ..., k]`` for repairing a map with differentials ``A`` towards bcd(k).
+
+    Parameters
+    ----------
+    A : ndarray, shape (m, 3, 3)
+        Differentials of the starting map.
+    k : float
+        Target bound.
+    ratio : float
+        Largest ratio between successive bounds (``<= 1``: no ladder, ``[k]``).
+    top : float
+        The first bound is at most ``top * k`` (with flips it is exactly that: flipped tets meet no bound).
+
+    Returns
+    -------
+    list of float
+        Ends with ``k``; ``[k]`` when the map already meets ``k`` or no ladder is asked for.
+    """
+    if ratio <= 1:
+        return [float(k)]
+    s = np.linalg.svd(A, compute_uv=False)
+    pos = np.linalg.det(A) > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dist = s[:, 0] / s[:, -1]
+    worst = float(np.max(dist[pos], initial=1.0))
+    first = top * k if not pos.all() else min(top * k, worst)
+    if first <= k * ratio:
+        return [float(k)]
+    n = int(np.ceil(np.log(first / k) / np.log(ratio)))
+    return [float(v) for v in np.geomspace(first, k, n + 1)[:-1]] + [float(k)]
 
 
 def _grow(T: NDArray[np.int64], seed: NDArray[np.bool_], rings: int, n: int) -> NDArray[np.bool_]:
@@ -60,8 +100,12 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
            fixed: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]], *,
            solver: str = "CLARABEL", rings: int = 2, max_rings: int = 8, main_iters: int = 3,
            phase1_max_iters: int = 30, margin: float = 1e-3, max_rounds: int = 10,
+           ladder_ratio: float = 2.5, ladder_top: float = 40.0,
            progress=None) -> tuple[NDArray[np.float64], dict]:
     """A map meeting bcd(k) everywhere, changed only near the tets of ``U`` that violate it.
+
+    The bound is approached through :func:`k_ladder` (``ladder_ratio``, ``ladder_top``); the stages
+    above ``k`` take one main iteration per region, the last one ``main_iters``.
 
     Parameters
     ----------
@@ -81,7 +125,9 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
     margin : float
         Relative room below ``k`` required of the result.
     max_rounds : int
-        Most regional solves.
+        Most regional solves per stage of the ladder.
+    ladder_ratio, ladder_top : float
+        See :func:`k_ladder`; ``ladder_ratio <= 1`` repairs straight at ``k``.
     progress : callable, optional
         Called with a dict per regional solve.
 
@@ -89,7 +135,8 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
     -------
     U : ndarray, shape (n, 3)
     info : dict
-        ``rounds``, ``region_tets`` (per attempt), ``solves``, ``time``.
+        ``rounds``, ``region_tets`` (per attempt), ``solves``, ``ladder`` (the bounds of the stages),
+        ``stage_times``, ``time``.
 
     Raises
     ------
@@ -98,17 +145,35 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
         the total slack phase-I reached there.
     """
     t0 = time.perf_counter()
-    n = len(V)
     U = np.array(U, dtype=float)
-    fv, fa, fval = (np.asarray(a) for a in fixed)
-    info = {"rounds": 0, "region_tets": [], "solves": 0}
-    r = rings
     full = SimplicialMap(V, T)
+    ladder = k_ladder(full.differentials(U), k, ladder_ratio, ladder_top)
+    info = {"rounds": 0, "region_tets": [], "solves": 0, "ladder": ladder, "stage_times": []}
+    if len(ladder) > 1:
+        log.info("repair: bounds %s", ", ".join(f"{b:.4g}" for b in ladder))
+    for stage, bound in enumerate(ladder):
+        ts = time.perf_counter()
+        last = stage == len(ladder) - 1
+        U = _repair_to(full, U, bound, fixed, info, solver=solver, rings=rings, max_rings=max_rings,
+                       main_iters=main_iters if last else 1, phase1_max_iters=phase1_max_iters, margin=margin,
+                       max_rounds=max_rounds, progress=progress, target=k)
+        info["stage_times"].append(time.perf_counter() - ts)
+    info["time"] = time.perf_counter() - t0
+    return U, info
+
+
+def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tuple, info: dict, *, solver: str,
+               rings: int, max_rings: int, main_iters: int, phase1_max_iters: int, margin: float, max_rounds: int,
+               progress, target: float) -> NDArray[np.float64]:
+    """One stage of :func:`repair`: regional solves until ``U`` meets ``k (1 - margin)``."""
+    V, T = full.V, full.T
+    n = len(V)
+    fv, fa, fval = (np.asarray(a) for a in fixed)
+    r = rings
     for _ in range(max_rounds):
         bad = violating(full.differentials(U), k, margin)
         if not bad.any():
-            info["time"] = time.perf_counter() - t0
-            return U, info
+            return U
         region = _grow(T, bad, r, n)
         Tr = T[region]
         sub_verts = np.unique(Tr)
@@ -126,28 +191,37 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
             cons += fix_coordinates(fmap, local[fv[keep]], fa[keep], fval[keep])
         prob = cp.Problem(cp.Minimize(_distance(fmap, fmap.differentials())), cons)
         info["region_tets"].append(int(region.sum()))
-        log.info("repair: %d violating tets, region of %d tets (%d rings)", int(bad.sum()), int(region.sum()), r)
+        log.info("repair (k %.4g): %d violating tets, region of %d tets (%d rings)", k, int(bad.sum()),
+                 int(region.sum()), r)
 
         def cb(rec):
             info["solves"] += 1
             if progress is not None:
                 row = rec.to_dict()
-                row.update(stage="phase1", phase="repair", region_tets=int(region.sum()), rings=r)
+                row.update(stage="phase1", phase="repair", region_tets=int(region.sum()), rings=r, bound=k)
                 progress(row)
 
         try:
             solve(prob, solver=solver, max_iters=main_iters, phase1="always", phase1_max_iters=phase1_max_iters,
                   callback=cb)
-        except InfeasibleError as exc:
+        except (InfeasibleError, SolverError) as exc:
+            slack = getattr(exc, "slack", None)
             if r >= max_rings or region.all():
                 raise InfeasibleError(
                     f"phase-I found no map with conformal distortion <= {k:g} around the {int(bad.sum())} violating "
-                    f"tets, even in a region of {int(region.sum())} tets ({r} rings): total slack {exc.slack:.4g}.",
-                    slack=exc.slack) from exc
+                    f"tets, even in a region of {int(region.sum())} tets ({r} rings)"
+                    + ("" if slack is None else f": total slack {slack:.4g}")
+                    + ("" if isinstance(exc, InfeasibleError) else f" ({exc})")
+                    + ("." if k == target else f" (a stage on the way to k = {target:g})."),
+                    slack=slack) from exc
+            log.info("repair (k %.4g): region of %d tets failed (%s); growing it", k, int(region.sum()), exc)
             r += 2
             continue
+        U = U.copy()
         U[sub_verts] = fmap.U
         info["rounds"] += 1
+    left = int(violating(full.differentials(U), k, margin).sum())
+    if left == 0:
+        return U
     raise InfeasibleError(f"phase-I by local repair did not reach conformal distortion <= {k:g} in {max_rounds} "
-                          f"regional solves ({int(violating(full.differentials(U), k, margin).sum())} tets still "
-                          "violate it).", slack=None)
+                          f"regional solves ({left} tets still violate it).", slack=None)
