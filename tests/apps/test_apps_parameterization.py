@@ -232,13 +232,14 @@ def _stretched(dist):
 def test_k_ladder_steps_down_to_k_by_at_most_the_ratio():
     from singval.apps.parameterization.repair import k_ladder
 
-    lad = k_ladder(_stretched([1.0, 3.0, 500.0]), 5.0, ratio=2.5, top=40.0)
-    assert lad[0] == pytest.approx(200.0) and lad[-1] == 5.0  # min(top k, worst)
+    lad = k_ladder(_stretched([1.0, 3.0, 500.0]), 5.0, ratio=2.5, top=200.0)
+    assert lad[0] == pytest.approx(200.0) and lad[-1] == 5.0  # min(top, worst)
     steps = np.array(lad[:-1]) / np.array(lad[1:])
     assert np.all(steps > 1) and np.all(steps <= 2.5 + 1e-12)
     assert len(lad) == 1 + int(np.ceil(np.log(40) / np.log(2.5)))
-    # a flipped tet meets no bound: start at top k, however mild the others are
-    assert k_ladder(_stretched([1.0, -2.0]), 5.0, ratio=2.5, top=40.0)[0] == pytest.approx(200.0)
+    assert k_ladder(_stretched([1.0, 3.0, 50.0]), 5.0, ratio=2.5, top=200.0)[0] == pytest.approx(50.0)
+    # a flipped tet meets no bound: start at top, however mild the others are
+    assert k_ladder(_stretched([1.0, -2.0]), 5.0, ratio=2.5, top=200.0)[0] == pytest.approx(200.0)
     assert k_ladder(_stretched([1.0, 4.0]), 5.0) == [5.0]  # already within k
     assert k_ladder(_stretched([1.0, 11.0]), 5.0, ratio=2.5) == [5.0]  # one step is close enough
     assert k_ladder(_stretched([1.0, 500.0]), 5.0, ratio=1.0) == [5.0]  # no ladder asked for
@@ -252,7 +253,7 @@ def test_repair_through_a_ladder_meets_k_by_svd(prepared):
     U0 = prepared.U_harmonic
     A0 = element_differentials(V, T, U0)
     assert np.any(np.linalg.det(A0) <= 0) or np.max(_distortion(A0)) > 2 * K  # the start needs real repair
-    U, info = repair(V, T, U0, K, (verts, axes, vals), ladder_ratio=1.6, ladder_top=3.0)
+    U, info = repair(V, T, U0, K, (verts, axes, vals), ladder_ratio=1.6, ladder_top=3 * K)
     assert len(info["ladder"]) > 2 and info["ladder"][-1] == K
     A = element_differentials(V, T, U)
     assert np.all(np.linalg.det(A) > 0)

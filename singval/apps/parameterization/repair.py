@@ -46,7 +46,7 @@ def violating(A: NDArray[np.float64], k: float, margin: float = 1e-3) -> NDArray
         return (det <= 0) | ~(s[:, 0] / s[:, -1] <= k * (1 - margin))
 
 
-def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 40.0) -> list[float]:
+def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 400.0) -> list[float]:
     """Decreasing bounds ``[k_1, ..., k]`` for repairing a map with differentials ``A`` towards bcd(k).
 
     Parameters
@@ -58,7 +58,9 @@ def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 
     ratio : float
         Largest ratio between successive bounds (``<= 1``: no ladder, ``[k]``).
     top : float
-        The first bound is at most ``top * k`` (with flips it is exactly that: flipped tets meet no bound).
+        The first bound is at most ``top`` (with flips it is exactly that: flipped tets meet no bound). Higher
+        is not easier: at 1,600 the bunny's crushed tets (image 10⁻⁴ of the typical size) made Clarabel call
+        the main problem infeasible after a phase-I that had reached zero slack.
 
     Returns
     -------
@@ -72,7 +74,7 @@ def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 
     with np.errstate(divide="ignore", invalid="ignore"):
         dist = s[:, 0] / s[:, -1]
     worst = float(np.max(dist[pos], initial=1.0))
-    first = top * k if not pos.all() else min(top * k, worst)
+    first = top if not pos.all() else min(top, worst)
     if first <= k * ratio:
         return [float(k)]
     n = int(np.ceil(np.log(first / k) / np.log(ratio)))
@@ -100,7 +102,7 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
            fixed: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]], *,
            solver: str = "CLARABEL", rings: int = 2, max_rings: int = 8, main_iters: int = 3,
            phase1_max_iters: int = 30, margin: float = 1e-3, max_rounds: int = 10,
-           ladder_ratio: float = 2.5, ladder_top: float = 40.0,
+           ladder_ratio: float = 2.5, ladder_top: float = 400.0,
            progress=None) -> tuple[NDArray[np.float64], dict]:
     """A map meeting bcd(k) everywhere, changed only near the tets of ``U`` that violate it.
 
