@@ -365,7 +365,9 @@ def solve(
     Raises
     ------
     InfeasibleError
-        The first anchors are infeasible and phase-I cannot repair them (or ``phase1="never"``).
+        The first anchors are infeasible and phase-I cannot repair them (or ``phase1="never"``). When
+        the main problem fails after a phase-I that ran, the variables hold phase-I's last point (a caller
+        that only needs feasibility can certify it).
     SolverError
         Unknown/unusable solver or solver failure on the first solve.
     """
@@ -398,9 +400,10 @@ def solve(
     has_min = any(isinstance(a, SigmaMin) for a in rewriter.atoms)
 
     slack = None
+    p1_point = None  # phase-I's last point: left in the variables if the main problem still fails after it
     resumes = 0
     if phase1 == "always" and has_min:
-        slack = _phase1(loop, phase1_max_iters, phase1_tol)
+        slack, p1_point = _phase1(loop, phase1_max_iters, phase1_tol), _snapshot(problem)
 
     status, message = "max_iters", ""
     prev_obj: float | None = None
@@ -418,15 +421,19 @@ def solve(
             # (interior-point methods can stall instead of certifying infeasibility): repair the
             # anchors with phase-I, then retry; otherwise report the failure.
             if good is not None or phase1 == "never" or not has_min or not _may_resume(slack, resumes):
+                if p1_point is not None:
+                    _restore(problem, p1_point)
                 raise
             log.warning("first solve failed (%s); %s phase-I", exc, "trying" if slack is None else "resuming")
             if slack is not None:
                 resumes += 1
                 phase1_tol = min(phase1_tol, slack) * PHASE1_RESUME_FACTOR
-            slack = _phase1(loop, phase1_max_iters, phase1_tol)
+            slack, p1_point = _phase1(loop, phase1_max_iters, phase1_tol), _snapshot(problem)
             continue
         if info.status in _INFEASIBLE and good is None:
             if phase1 == "never" or not has_min or not _may_resume(slack, resumes):
+                if p1_point is not None:
+                    _restore(problem, p1_point)
                 raise InfeasibleError(
                     f"The convex problem is {info.status} with the initial anchors"
                     + ("" if has_min else " (and has no sigma_min terms to relax)")
@@ -439,7 +446,7 @@ def solve(
                 phase1_tol = min(phase1_tol, slack) * PHASE1_RESUME_FACTOR
                 log.info("main problem still %s after phase-I (slack %.3g): resuming phase-I to %.3g", info.status,
                          slack, phase1_tol)
-            slack = _phase1(loop, phase1_max_iters, phase1_tol)
+            slack, p1_point = _phase1(loop, phase1_max_iters, phase1_tol), _snapshot(problem)
             continue  # retry the main problem from the repaired anchors
         if info.status not in _OK:
             if good is None:

@@ -264,3 +264,27 @@ def test_repair_through_a_ladder_meets_k_by_svd(prepared):
 def _distortion(A):
     s = np.linalg.svd(A, compute_uv=False)
     return s[:, 0] / s[:, -1]
+
+
+def test_repair_keeps_a_certified_phase1_point_when_the_main_solve_fails(prepared, monkeypatch):
+    """Clarabel calling the main problem infeasible right after a phase-I that reached zero slack (seen on
+    the bunny): the repair keeps phase-I's point when its SVD meets the bound."""
+    from singval.apps.parameterization.repair import repair
+    from singval.solvers.cvxpy_backend import CvxpySession
+
+    real = CvxpySession.solve
+
+    def main_always_infeasible(self, phase1=False):
+        info = real(self, phase1)
+        if not phase1:
+            info.status = "infeasible"
+        return info
+
+    monkeypatch.setattr(CvxpySession, "solve", main_always_infeasible)
+    V, T = prepared.V, prepared.T
+    verts, axes, vals = prepared.boundary.constraints()
+    U, info = repair(V, T, prepared.U_harmonic, K, (verts, axes, vals))
+    assert info["rounds"] >= 1
+    A = element_differentials(V, T, U)
+    assert np.all(np.linalg.det(A) > 0) and np.max(_distortion(A)) <= K
+    np.testing.assert_allclose(U[verts, axes], vals, atol=1e-7)

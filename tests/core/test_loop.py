@@ -173,6 +173,9 @@ def test_phase1_resumes_when_the_main_problem_is_still_infeasible(monkeypatch):
     prob, X = two_fixed_columns_problem(0)
     with pytest.raises(InfeasibleError, match="after phase-I reached total slack"):
         sv.solve(prob, solver="CLARABEL", phase1_tol=1e6)
+    # the variables hold phase-I's last point (a solved point: fixed columns in place), not None
+    assert X.value is not None
+    np.testing.assert_allclose(X.value[:, :, :2], prob.constraints[0].args[1].value, atol=1e-6)
 
 
 def test_a_solver_failure_inside_phase1_reports_the_slack_reached(monkeypatch):

@@ -81,6 +81,16 @@ def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 
     return [float(v) for v in np.geomspace(first, k, n + 1)[:-1]] + [float(k)]
 
 
+def _meets(full: SimplicialMap, U: NDArray[np.float64], sub_verts: NDArray[np.int64], U_sub: NDArray | None,
+           k: float, margin: float) -> bool:
+    """Whether ``U`` with ``U[sub_verts] = U_sub`` has no flips and distortion ``<= k (1 - margin)``."""
+    if U_sub is None or not np.all(np.isfinite(U_sub)):
+        return False
+    cand = U.copy()
+    cand[sub_verts] = U_sub
+    return not violating(full.differentials(cand), k, margin).any()
+
+
 def _grow(T: NDArray[np.int64], seed: NDArray[np.bool_], rings: int, n: int) -> NDArray[np.bool_]:
     """Tets within ``rings`` vertex rings of the seed tets."""
     inc = sp.csr_matrix((np.ones(T.size), (np.repeat(np.arange(len(T)), 4), T.ravel())), shape=(len(T), n))
@@ -208,6 +218,15 @@ def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tup
                   callback=cb)
         except (InfeasibleError, SolverError) as exc:
             slack = getattr(exc, "slack", None)
+            if _meets(full, U, sub_verts, None if fmap.x.value is None else fmap.U, k, margin):
+                # the main problem failed after phase-I, but phase-I's point meets the bound (certified by
+                # SVD): that is all a repair needs (measured on the bunny at k = 400: phase-I reached zero
+                # slack, then Clarabel called the main problem infeasible)
+                log.info("repair (k %.4g): kept phase-I's point (%s)", k, str(exc).split(":")[0])
+                U = U.copy()
+                U[sub_verts] = fmap.U
+                info["rounds"] += 1
+                continue
             if r >= max_rings or region.all():
                 raise InfeasibleError(
                     f"phase-I found no map with conformal distortion <= {k:g} around the {int(bad.sum())} violating "
