@@ -46,8 +46,9 @@ MODELS: dict[str, dict] = {
     "sphere-s": dict(source="sphere", edge_length_fac=0.1, k=6.0),
     "sphere": dict(source="sphere", edge_length_fac=0.05, k=10.0),
     "sphere-40k": dict(source="sphere", edge_length_fac=0.025, k=10.0),
+    # bunny-s: k = 20 fails at two corner tets (distortion ~40 after phase-I through the ladder); k = 40 completes
     "bunny-s": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
-                    tetwild_options={"epsilon": 0.005, "coarsen": True}, k=10.0),
+                    tetwild_options={"epsilon": 0.005, "coarsen": True}, k=40.0),
     "bunny": dict(source="bunny", edge_length_fac=0.05, k=20.0),
     # bone: k = 20 stalls in phase-I, k = 40 makes Clarabel fail numerically there; k = 60 completes
     "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=60.0),

@@ -132,7 +132,6 @@ class _Loop:
         self.stop_requested = False
         self.solver_name = ""
         self.prev_values: dict[int, np.ndarray] | None = _anchored_values(rewriter)
-        self.phase1_weighted = False
 
     def one(self, phase: str, index: int, first_main: bool = False) -> tuple[StepInfo, IterationRecord]:
         info = self.session.solve(phase1=(phase == "phase1"))
@@ -178,11 +177,6 @@ def _phase1(loop: _Loop, max_iters: int, slack_tol: float) -> float:
     best = np.inf
     history: list[float] = []
     for it in range(max_iters):
-        if not loop.phase1_weighted and loop.rewriter.set_slack_weights():
-            # slacks relative to each matrix's size, from the first point that has values (the start, or
-            # the first phase-I solve after an infeasible one); the objective changes, so restart the record
-            loop.phase1_weighted = True
-            best, history = np.inf, []
         try:
             info, rec = loop.one("phase1", it)
         except SolverError as exc:

@@ -55,11 +55,6 @@ class Expansion:
     atom: SigmaMax | SigmaMin
     epigraph: cp.Variable
     slack: cp.Variable | None = None
-    slack_weight: np.ndarray | None = None
-
-
-#: range of the phase-I slack weights (:meth:`Rewriter.set_slack_weights`)
-SLACK_WEIGHT_RANGE = (1e-2, 1e4)
 
 
 @dataclass
@@ -149,36 +144,6 @@ class Rewriter:
         """Phase-I slack variables (one per ``sigma_min`` atom), after a rewrite."""
         return [e.slack for e in self._expansions.values() if e.slack is not None]
 
-    def set_slack_weights(self, lo: float = SLACK_WEIGHT_RANGE[0], hi: float = SLACK_WEIGHT_RANGE[1]) -> bool:
-        """Weigh each phase-I slack by the inverse size of its matrix's current value.
-
-        The slack of element ``j`` gets ``w_j = median(c) / c_j`` clipped to ``[lo, hi]``, with ``c_j`` the
-        largest singular value of the ``sigma_min`` argument's current value, so that phase-I minimises
-        violations relative to each matrix's size: a tet mapped 1000× smaller than the typical one would
-        otherwise count 1000× less (measured on the bunny: the last 9 violating tets had ``σmax ≈ 1e-3``
-        against a median of 1 and held only 6.7e-4 of total slack). Elements without a value weigh 1.
-        Call before the first phase-I rewrite; the weights stay until called again.
-
-        Returns
-        -------
-        bool
-            Whether every slack got its weights (False: some argument has no value yet).
-        """
-        complete = True
-        for atom in self.atoms:
-            if not isinstance(atom, SigmaMin):
-                continue
-            e = self.expansion(atom)
-            val = atom.args[0].value
-            if val is None:
-                e.slack_weight = None
-                complete = False
-                continue
-            c = np.maximum(np.linalg.svd(np.asarray(val, dtype=float), compute_uv=False)[..., 0], 1e-300)
-            e.slack_weight = np.clip(np.median(c) / c, lo, hi).reshape(e.slack.shape)
-        self._cached.pop(True, None)
-        return complete
-
     # --------------------------------------------------------------- rewrite
     def rewrite(self, phase1: bool = False) -> cp.Problem:
         """The plain CVXPY problem for the anchors' current values.
@@ -187,7 +152,7 @@ class Rewriter:
         ----------
         phase1 : bool
             Add slacks ``ξ ≥ 0`` to every ``sigma_min`` LMI (``Rᵀ A ⪰ (s - ξ) I``)
-            and minimise their (weighted, :meth:`set_slack_weights`) sum instead of the objective.
+            and minimise their sum instead of the objective.
 
         Returns
         -------
@@ -201,8 +166,7 @@ class Rewriter:
         obj = self._rw(self.problem.objective, memo, extra, phase1)
         cons = [self._rw(c, memo, extra, phase1) for c in self.problem.constraints]
         if phase1:
-            slack_terms = [cp.sum(e.slack if e.slack_weight is None else cp.multiply(e.slack_weight, e.slack))
-                           for e in self._expansions.values() if e.slack is not None]
+            slack_terms = [cp.sum(e.slack) for e in self._expansions.values() if e.slack is not None]
             extra += [e.slack >= 0 for e in self._expansions.values() if e.slack is not None]
             obj = cp.Minimize(cp.sum(cp.hstack(slack_terms)) if slack_terms else cp.Constant(0.0))
         if self.objective_scale != 1.0:

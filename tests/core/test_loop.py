@@ -197,29 +197,7 @@ def test_a_solver_failure_inside_phase1_reports_the_slack_reached(monkeypatch):
         return info
 
     monkeypatch.setattr(CvxpySession, "solve", failing)
-    X.value = np.tile(np.eye(3), (6, 1, 1))  # a starting point: phase-I weighs its slacks from it
     with pytest.raises(InfeasibleError, match="failed in phase-I iteration 1") as info:
-        sv.solve(prob, solver="CLARABEL", phase1="always")
+        sv.solve(prob, solver="CLARABEL")
     assert info.value.slack == pytest.approx(slacks[0]) and slacks[0] > 0
 
-
-def test_phase1_slacks_are_weighed_by_the_inverse_size_of_each_matrix():
-    """w_j = median(c) / c_j (c_j = σmax of the current value), clipped: a matrix 1000x smaller than the
-    others counts as much as they do in phase-I's objective instead of 1000x less."""
-    from singval.iterate.rewrite import SLACK_WEIGHT_RANGE, Rewriter
-
-    scales = np.array([1.0, 2.0, 1e-3, 1e-9])
-    rots = Rotation.from_rotvec(np.random.default_rng(0).standard_normal((4, 3))).as_matrix()
-    X = cp.Variable((4, 3, 3))
-    X.value = rots * scales[:, None, None]
-    rw = Rewriter(cp.Problem(cp.Minimize(0), [sv.sigma_min(X) >= 0.5 * scales]))
-    rw.set_slack_weights()
-    (w,) = [e.slack_weight for e in rw._expansions.values() if e.slack is not None]
-    med = np.median(scales)
-    np.testing.assert_allclose(w, np.clip(med / scales, *SLACK_WEIGHT_RANGE), rtol=1e-9)
-    assert w[3] == SLACK_WEIGHT_RANGE[1]  # clipped
-    # the weighted objective is what phase-I minimises: with the slacks at 1, it is Σ w
-    prob = rw.rewrite(phase1=True)
-    (xi,) = rw.slacks
-    xi.value = np.ones(4)
-    assert prob.objective.value == pytest.approx(w.sum())

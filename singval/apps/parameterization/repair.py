@@ -58,9 +58,7 @@ def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 
     ratio : float
         Largest ratio between successive bounds (``<= 1``: no ladder, ``[k]``).
     top : float
-        The first bound is at most ``top`` (with flips it is exactly that: flipped tets meet no bound). Higher
-        is not easier: at 1,600 the bunny's crushed tets (image 10⁻⁴ of the typical size) made Clarabel call
-        the main problem infeasible after a phase-I that had reached zero slack.
+        The first bound is at most ``top`` (with flips it is exactly that: flipped tets meet no bound).
 
     Returns
     -------
