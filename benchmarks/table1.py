@@ -60,6 +60,9 @@ MODELS: dict[str, dict] = {
 #: the models that complete on this machine (bunny: phase-I too slow / fails, cow: genus 1 after fTetWild)
 DEFAULT_MODELS = ("sphere", "airplane", "bone", "sphere-40k")
 
+#: hand-written notes on how the rows were made and on the models that did not complete, appended to the table
+NOTES = HERE / "table1_notes.md"
+
 PAPER_MINUTES_40K = 28.0  # Max Planck, 40k tets, 3-4 iterations, MATLAB + YALMIP + MOSEK (one 3.5 GHz core)
 
 COLUMNS = ["model", "solver", "status", "n_vertices", "n_tets", "k", "f_harmonic", "f_init", "f_our", "decrease_pct",
@@ -151,6 +154,8 @@ def markdown(rows: list[dict], wall: float, argv: list[str]) -> str:
                          f"timed part) took {opt / 60:.1f} min = {opt / 60 / PAPER_MINUTES_40K:.2f} × 28 min; "
                          f"the whole pipeline (tets cached, layout, phase-I, f_init, f_our) {r['time_total_s'] / 60:.1f} "
                          f"min = {r['time_total_s'] / 60 / PAPER_MINUTES_40K:.2f} × 28 min.")
+    if NOTES.exists():
+        lines += ["", NOTES.read_text().rstrip()]
     return "\n".join(lines) + "\n"
 
 

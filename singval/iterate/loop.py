@@ -424,6 +424,21 @@ def solve(
                 phase1_tol = min(phase1_tol, slack) * PHASE1_RESUME_FACTOR
             slack, p1_point = _phase1(loop, phase1_max_iters, phase1_tol), _snapshot(problem)
             continue
+        if info.status == "infeasible_inaccurate" and good is None and name == "SINGVAL_ADMM" \
+                and _fallback_point(problem, rewriter, None, start) is not None:
+            # the ADMM gave up (iteration cap, primal residual large) although the starting point meets the
+            # bounds, so the problem is feasible: take this step with an accurate solver instead (measured:
+            # the decimated bunny's f_init stage, whose repaired start has tets 10^3 smaller than the rest)
+            _restore(problem, start)
+            _reanchor(rewriter, _anchored_values(rewriter))
+            status = "stalled"
+            message = (f"iteration {index}: {name} reported {info.status!r} from a start that meets the bounds; "
+                       "redid the step")
+            log.warning(message)
+            message = _polish(loop, problem, rewriter, polish_name or ADMM_POLISH_SOLVER, index, start, message)
+            polished = True
+            good = start
+            break
         if info.status in _INFEASIBLE and good is None:
             if phase1 == "never" or not has_min or not _may_resume(slack, resumes):
                 if p1_point is not None:

@@ -182,3 +182,31 @@ def test_an_inaccurate_admm_point_that_breaks_the_bounds_is_redone_with_clarabel
     assert len(calls) == 2 and last["phase"] == "polish" and last["status"] == "optimal"
     assert res.status == "certified" and res.certificate.flips == 0
     assert res.certificate.distortion.max() <= 1.3 * (1 + 1e-6)
+
+
+def test_an_admm_infeasible_call_from_a_feasible_start_is_redone_with_clarabel(monkeypatch):
+    """The ADMM stopping at its cap with a large primal residual reports 'infeasible_inaccurate'; from a start
+    that meets the bounds the problem is feasible, so the loop takes the step with Clarabel instead of
+    raising (the decimated bunny's f_init stage did this)."""
+    from singval.solvers.admm.backend import AdmmSession
+
+    real = AdmmSession.solve
+    calls = []
+
+    def gives_up(self, phase1=False):
+        info = real(self, phase1)
+        calls.append(info.status)
+        info.status = "infeasible_inaccurate"
+        return info
+
+    V, T = bar(5, 2, 2)
+    start = deform(V, T, bend(V), energy="arap", constraint="bcd", k=1.3, init="aaap", solver="CLARABEL",
+                   max_iters=1)
+    assert start.status == "certified"
+    monkeypatch.setattr(AdmmSession, "solve", gives_up)
+    res = deform(V, T, bend(V), energy="arap", constraint="bcd", k=1.3, init=start.U, solver="SINGVAL_ADMM",
+                 max_iters=10, tol=0.0)
+    phases = [(r["phase"], r["status"]) for r in res.iterations]
+    assert len(calls) == 1 and phases[-1] == ("polish", "optimal"), phases
+    assert res.status == "certified" and res.certificate.flips == 0
+    assert res.certificate.distortion.max() <= 1.3 * (1 + 1e-6)
