@@ -71,7 +71,7 @@ def test_sphere_run_certifies_and_writes_the_folder(run):
     assert f["k"] == 6 and f["flips"] == 0 and f["certified"] and f["iterations"] == res["iterations"] >= 1
     assert f["times"]["total"] > 0 and res["totals"]["wall_time"] >= f["times"]["total"] * 0.99
     assert res["iterations"] == len([r for r in res["history"] if r.get("stage") == "dirichlet"
-                                     and r.get("phase") == "main"])
+                                     and r.get("phase") in ("main", "polish")])
     import matplotlib.image as mpimg
 
     for png in ("figure3.png", "convergence.png", "distortion_hist.png"):
@@ -182,8 +182,9 @@ def test_validate_every_new_config():
     assert r.output.count("OK ") == len(NEW) and "app parameterization" in r.output
     big = {n: load_config(CONFIGS / f"{n}.yaml") for n in NEW}
     assert big["param_bone"].k == 60 and big["param_bone"].balance_steps == 40  # benchmarks/table1.py's settings
-    assert big["param_airplane"].k == 20 and big["param_bunny"].k == 20
-    assert {c.edge_length_fac for n, c in big.items() if n != "param_sphere"} == {0.05}
+    assert big["param_airplane"].k == 20 and big["param_bunny"].k == 40
+    assert big["param_bunny"].max_faces == 8000 and big["param_bunny"].edge_length_fac == 0.1  # table1's bunny-s
+    assert {c.edge_length_fac for n, c in big.items() if n not in ("param_sphere", "param_bunny")} == {0.05}
 
 
 def test_sample_names_match_the_app():

@@ -291,8 +291,9 @@ def parameterize(
     fixed_err = float(np.max(np.abs(U[verts, axes] - vals))) if verts.size else 0.0
     corners = cb.corners
     status = CERTIFIED if cert.ok and cert.flips == 0 else BOUND_VIOLATED
-    main = [r for r in rows.rows if r.get("stage") == "dirichlet" and r.get("phase") == "main"]
-    init_main = [r for r in rows.rows if r.get("stage") == "init" and r.get("phase") == "main"]
+    # iterations: re-anchoring solves of each stage, the Clarabel steps that finish SINGVAL_ADMM's work included
+    main = [r for r in rows.rows if r.get("stage") == "dirichlet" and r.get("phase") in ("main", "polish")]
+    init_main = [r for r in rows.rows if r.get("stage") == "init" and r.get("phase") in ("main", "polish")]
     extra = {
         "model": prep.name, "k": float(k), "f_init": f_init, "f_our": f_our,
         "f_harmonic": prep.info["harmonic"]["energy"],
