@@ -57,8 +57,8 @@ MODELS: dict[str, dict] = {
     "airplane": dict(source="airplane", edge_length_fac=0.05, k=20.0),
 }
 
-#: the models that complete on this machine (bunny: phase-I too slow / fails, cow: genus 1 after fTetWild)
-DEFAULT_MODELS = ("sphere", "airplane", "bone", "sphere-40k")
+#: the models that complete on this machine (full bunny: phase-I too slow, cow: genus 1 after fTetWild)
+DEFAULT_MODELS = ("sphere", "airplane", "bone", "bunny-s", "sphere-40k")
 
 #: hand-written notes on how the rows were made and on the models that did not complete, appended to the table
 NOTES = HERE / "table1_notes.md"

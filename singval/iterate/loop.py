@@ -343,7 +343,8 @@ def solve(
         SINGVAL_ADMM results with Clarabel when ``tolerance="high"``. Recorded with phase ``"polish"``.
         An ``optimal_inaccurate`` iterate that breaks the bounds is never accepted: the loop goes back to
         the last point that met them and (after SINGVAL_ADMM, or with ``polish`` set) redoes that step
-        with the polish solver (Clarabel by default).
+        with the polish solver (Clarabel by default). Likewise when SINGVAL_ADMM gives up
+        (``infeasible_inaccurate``) on its first solve from a start that meets the bounds.
     verbose : bool
         Solver output.
     callback : callable, optional

@@ -14,8 +14,8 @@ A starting map with flips and tets distorted by 10³–10⁴ (the bunny's ears, 
 sphere map) is repaired through a ladder of bounds ``k_1 > k_2 > ... > k`` (:func:`k_ladder`): the first
 stage only has to unflip tets under a loose bound, and every later stage starts from a flip-free map that
 meets the previous, slightly larger bound. Measured on the decimated bunny (4,613 tets): straight at
-k = 20 phase-I stalled at total slack 0.048, at k = 40 Clarabel failed numerically; through 400 → 100 → 40
-each stage succeeded (168 s, 64 s, 325 s).
+k = 20 phase-I stalled at total slack 0.048, at k = 40 Clarabel failed numerically; through the default
+ladder 400 → 186 → 86 → 40 the stages took 140 s, 7 s, 9 s and 239 s (``benchmarks/table1.py``).
 """
 
 from __future__ import annotations
