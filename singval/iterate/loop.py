@@ -277,6 +277,21 @@ def _polish(loop: _Loop, problem: cp.Problem, rewriter: Rewriter, polish_name: s
     return (message + "; " if message else "") + f"polish with {polish_name} failed; kept the last iterate"
 
 
+def _rescue_solver(polish_name: str | None, name: str) -> str | None:
+    """The solver that redoes a step the loop did not accept: the polish solver, else Clarabel after the ADMM."""
+    rescue = polish_name or (ADMM_POLISH_SOLVER if name == "SINGVAL_ADMM" else None)
+    return rescue if rescue != name else None
+
+
+def _step_back(loop: _Loop, problem: cp.Problem, rewriter: Rewriter, point: dict, rescue: str | None, index: int,
+               message: str) -> str:
+    """Return to ``point`` (which meets the bounds), log why, and redo the step with ``rescue`` if given."""
+    _restore(problem, point)
+    _reanchor(rewriter, _anchored_values(rewriter))
+    log.warning(message)
+    return message if rescue is None else _polish(loop, problem, rewriter, rescue, index, point, message)
+
+
 def solve(
     problem: cp.Problem,
     solver: str | None = None,
@@ -397,8 +412,24 @@ def solve(
     slack = None
     p1_point = None  # phase-I's last point: left in the variables if the main problem still fails after it
     resumes = 0
+
+    def run_phase1() -> None:
+        """Phase-I, or (after one that ran) its resumption towards a smaller slack."""
+        nonlocal slack, p1_point, resumes, phase1_tol
+        if slack is not None:
+            resumes += 1
+            phase1_tol = min(phase1_tol, slack) * PHASE1_RESUME_FACTOR
+            log.info("resuming phase-I towards total slack %.3g", phase1_tol)
+        slack = _phase1(loop, phase1_max_iters, phase1_tol)
+        p1_point = _snapshot(problem)
+
+    def give_up() -> None:
+        """Leave phase-I's last point in the variables before an error is raised."""
+        if p1_point is not None:
+            _restore(problem, p1_point)
+
     if phase1 == "always" and has_min:
-        slack, p1_point = _phase1(loop, phase1_max_iters, phase1_tol), _snapshot(problem)
+        run_phase1()
 
     status, message = "max_iters", ""
     prev_obj: float | None = None
@@ -416,34 +447,25 @@ def solve(
             # (interior-point methods can stall instead of certifying infeasibility): repair the
             # anchors with phase-I, then retry; otherwise report the failure.
             if good is not None or phase1 == "never" or not has_min or not _may_resume(slack, resumes):
-                if p1_point is not None:
-                    _restore(problem, p1_point)
+                give_up()
                 raise
             log.warning("first solve failed (%s); %s phase-I", exc, "trying" if slack is None else "resuming")
-            if slack is not None:
-                resumes += 1
-                phase1_tol = min(phase1_tol, slack) * PHASE1_RESUME_FACTOR
-            slack, p1_point = _phase1(loop, phase1_max_iters, phase1_tol), _snapshot(problem)
+            run_phase1()
             continue
         if info.status == "infeasible_inaccurate" and good is None and name == "SINGVAL_ADMM" \
                 and _fallback_point(problem, rewriter, None, start) is not None:
             # the ADMM gave up (iteration cap, primal residual large) although the starting point meets the
             # bounds, so the problem is feasible: take this step with an accurate solver instead (measured:
             # the decimated bunny's f_init stage, whose repaired start has tets 10^3 smaller than the rest)
-            _restore(problem, start)
-            _reanchor(rewriter, _anchored_values(rewriter))
-            status = "stalled"
-            message = (f"iteration {index}: {name} reported {info.status!r} from a start that meets the bounds; "
-                       "redid the step")
-            log.warning(message)
-            message = _polish(loop, problem, rewriter, polish_name or ADMM_POLISH_SOLVER, index, start, message)
-            polished = True
-            good = start
+            rescue = _rescue_solver(polish_name, name)
+            status, polished = "stalled", rescue is not None
+            message = _step_back(loop, problem, rewriter, start, rescue, index,
+                                 f"iteration {index}: {name} reported {info.status!r} from a start that meets the "
+                                 "bounds; redid the step")
             break
         if info.status in _INFEASIBLE and good is None:
             if phase1 == "never" or not has_min or not _may_resume(slack, resumes):
-                if p1_point is not None:
-                    _restore(problem, p1_point)
+                give_up()
                 raise InfeasibleError(
                     f"The convex problem is {info.status} with the initial anchors"
                     + ("" if has_min else " (and has no sigma_min terms to relax)")
@@ -452,11 +474,8 @@ def solve(
             if slack is not None:
                 # phase-I stopped at a small positive slack that the main problem cannot absorb:
                 # carry on from its anchors towards a much smaller slack
-                resumes += 1
-                phase1_tol = min(phase1_tol, slack) * PHASE1_RESUME_FACTOR
-                log.info("main problem still %s after phase-I (slack %.3g): resuming phase-I to %.3g", info.status,
-                         slack, phase1_tol)
-            slack, p1_point = _phase1(loop, phase1_max_iters, phase1_tol), _snapshot(problem)
+                log.info("main problem still %s after phase-I (slack %.3g): resuming phase-I", info.status, slack)
+            run_phase1()
             continue  # retry the main problem from the repaired anchors
         if info.status not in _OK:
             if good is None:
@@ -476,16 +495,11 @@ def solve(
                 # an inaccurate solve (e.g. a first-order method at its iteration limit) that breaks the
                 # bounds is not an improvement: go back to the last point that met them and, after
                 # SINGVAL_ADMM, take that step once more with an accurate solver
-                _restore(problem, fallback)
-                _reanchor(rewriter, _anchored_values(rewriter))
-                status = "stalled"
-                message = (f"iteration {index}: {name} returned an inaccurate point violating the bounds by "
-                           f"{violation:.3g}; kept the last iterate that met them")
-                log.warning(message)
-                rescue = polish_name or (ADMM_POLISH_SOLVER if name == "SINGVAL_ADMM" else None)
-                if rescue is not None and rescue != name:
-                    message = _polish(loop, problem, rewriter, rescue, index, fallback, message)
-                    polished = True
+                rescue = _rescue_solver(polish_name, name)
+                status, polished = "stalled", rescue is not None
+                message = _step_back(loop, problem, rewriter, fallback, rescue, index,
+                                     f"iteration {index}: {name} returned an inaccurate point violating the bounds "
+                                     f"by {violation:.3g}; kept the last iterate that met them")
                 break
         good = _snapshot(problem)
         if prev_obj is not None and info.objective > prev_obj + 10 * tol * max(1.0, abs(prev_obj)):
