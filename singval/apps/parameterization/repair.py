@@ -38,12 +38,17 @@ __all__ = ["k_ladder", "repair", "violating"]
 log = logging.getLogger("singval.parameterization")
 
 
+def _distortion(A: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """``σmax/σmin`` (m,) (inf or nan where degenerate) and ``det > 0`` (m,) of differentials (m, 3, 3)."""
+    s = np.linalg.svd(A, compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return s[:, 0] / s[:, -1], np.linalg.det(A) > 0
+
+
 def violating(A: NDArray[np.float64], k: float, margin: float = 1e-3) -> NDArray[np.bool_]:
     """Tets that are flipped or exceed ``k (1 - margin)``, shape (m,), from differentials (m, 3, 3)."""
-    s = np.linalg.svd(A, compute_uv=False)
-    det = np.linalg.det(A)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return (det <= 0) | ~(s[:, 0] / s[:, -1] <= k * (1 - margin))
+    dist, pos = _distortion(A)
+    return ~pos | ~(dist <= k * (1 - margin))
 
 
 def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 400.0) -> list[float]:
@@ -67,10 +72,7 @@ def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 
     """
     if ratio <= 1:
         return [float(k)]
-    s = np.linalg.svd(A, compute_uv=False)
-    pos = np.linalg.det(A) > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dist = s[:, 0] / s[:, -1]
+    dist, pos = _distortion(A)
     worst = float(np.max(dist[pos], initial=1.0))
     first = top if not pos.all() else min(top, worst)
     if first <= k * ratio:
@@ -79,14 +81,13 @@ def k_ladder(A: NDArray[np.float64], k: float, ratio: float = 2.5, top: float = 
     return [float(v) for v in np.geomspace(first, k, n + 1)[:-1]] + [float(k)]
 
 
-def _meets(full: SimplicialMap, U: NDArray[np.float64], sub_verts: NDArray[np.int64], U_sub: NDArray | None,
-           k: float, margin: float) -> bool:
-    """Whether ``U`` with ``U[sub_verts] = U_sub`` has no flips and distortion ``<= k (1 - margin)``."""
-    if U_sub is None or not np.all(np.isfinite(U_sub)):
-        return False
-    cand = U.copy()
-    cand[sub_verts] = U_sub
-    return not violating(full.differentials(cand), k, margin).any()
+def _merged(U: NDArray[np.float64], sub_verts: NDArray[np.int64], fmap: SimplicialMap) -> NDArray[np.float64] | None:
+    """``U`` (n, 3) with the region's vertices ``sub_verts`` moved to the regional map's positions (None if unset)."""
+    if fmap.x.value is None or not np.all(np.isfinite(fmap.x.value)):
+        return None
+    out = U.copy()
+    out[sub_verts] = fmap.U
+    return out
 
 
 def _grow(T: NDArray[np.int64], seed: NDArray[np.bool_], rings: int, n: int) -> NDArray[np.bool_]:
@@ -216,13 +217,13 @@ def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tup
                   callback=cb)
         except (InfeasibleError, SolverError) as exc:
             slack = getattr(exc, "slack", None)
-            if _meets(full, U, sub_verts, None if fmap.x.value is None else fmap.U, k, margin):
+            cand = _merged(U, sub_verts, fmap)
+            if cand is not None and not violating(full.differentials(cand), k, margin).any():
                 # the main problem failed after phase-I, but phase-I's point meets the bound (certified by
                 # SVD): that is all a repair needs (measured on the bunny at k = 400: phase-I reached zero
                 # slack, then Clarabel called the main problem infeasible)
                 log.info("repair (k %.4g): kept phase-I's point (%s)", k, str(exc).split(":")[0])
-                U = U.copy()
-                U[sub_verts] = fmap.U
+                U = cand
                 info["rounds"] += 1
                 continue
             if r >= max_rings or region.all():
@@ -236,8 +237,7 @@ def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tup
             log.info("repair (k %.4g): region of %d tets failed (%s); growing it", k, int(region.sum()), exc)
             r += 2
             continue
-        U = U.copy()
-        U[sub_verts] = fmap.U
+        U = _merged(U, sub_verts, fmap)
         info["rounds"] += 1
     left = int(violating(full.differentials(U), k, margin).sum())
     if left == 0:
