@@ -71,14 +71,16 @@ def test_anchored_energy_decreases_monotonically():
     np.testing.assert_allclose(R.value, sv.project_to_rotations(X.value), atol=1e-9)
 
 
-def infeasible_start_problem(m, seed=0):
-    """Targets rotated by 170°: identity anchors exclude every feasible point."""
+def infeasible_start_problem(m, seed=0, fixed=1, bound=1.0):
+    """Targets rotated by 170° with their first ``fixed`` columns imposed: identity anchors exclude every
+    feasible point."""
     rng = np.random.default_rng(seed)
     axes = rng.standard_normal((m, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
     T = Rotation.from_rotvec(np.radians(170) * axes).as_matrix() * 1.5
     X = cp.Variable((m, 3, 3))
-    prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)), [X[:, :, 0] == T[:, :, 0], sv.sigma_min(X) >= 1.0])
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)),
+                      [X[:, :, :fixed] == T[:, :, :fixed], sv.sigma_min(X) >= bound])
     return prob, X, T
 
 
@@ -145,23 +147,13 @@ def test_an_inaccurate_point_that_breaks_the_bounds_is_not_accepted(monkeypatch)
     assert len(calls) == 2
 
 
-def two_fixed_columns_problem(seed):
-    """Targets rotated by 170° with two columns fixed: phase-I's first anchors leave the main problem infeasible."""
-    rng = np.random.default_rng(seed)
-    axes = rng.standard_normal((6, 3))
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    T = Rotation.from_rotvec(np.radians(170) * axes).as_matrix() * 1.5
-    X = cp.Variable((6, 3, 3))
-    prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)), [X[:, :, :2] == T[:, :, :2], sv.sigma_min(X) >= 1.4])
-    return prob, X
-
-
 def test_phase1_resumes_when_the_main_problem_is_still_infeasible(monkeypatch):
     """A slack target so loose that phase-I stops after one solve (slack > 0): the main problem is still
     infeasible there, so the loop carries on with phase-I instead of giving up."""
     import singval.iterate.loop as loop_mod
 
-    prob, X = two_fixed_columns_problem(0)
+    # two columns fixed: phase-I's first anchors leave the main problem infeasible
+    prob, X, T = infeasible_start_problem(6, fixed=2, bound=1.4)
     res = sv.solve(prob, solver="CLARABEL", phase1_tol=1e6)
     phases = [r.phase for r in res.iterations]
     first = phases.index("phase1")
@@ -170,12 +162,12 @@ def test_phase1_resumes_when_the_main_problem_is_still_infeasible(monkeypatch):
     assert res.objective == pytest.approx(0.0, abs=1e-4)
 
     monkeypatch.setattr(loop_mod, "PHASE1_RESUMES", 0)
-    prob, X = two_fixed_columns_problem(0)
+    prob, X, T = infeasible_start_problem(6, fixed=2, bound=1.4)
     with pytest.raises(InfeasibleError, match="after phase-I reached total slack"):
         sv.solve(prob, solver="CLARABEL", phase1_tol=1e6)
     # the variables hold phase-I's last point (a solved point: fixed columns in place), not None
     assert X.value is not None
-    np.testing.assert_allclose(X.value[:, :, :2], prob.constraints[0].args[1].value, atol=1e-6)
+    np.testing.assert_allclose(X.value[:, :, :2], T[:, :, :2], atol=1e-6)
 
 
 def test_a_solver_failure_inside_phase1_reports_the_slack_reached(monkeypatch):
