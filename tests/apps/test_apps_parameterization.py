@@ -255,15 +255,21 @@ def test_repair_through_a_ladder_meets_k_by_svd(prepared):
     assert np.any(np.linalg.det(A0) <= 0) or np.max(_distortion(A0)) > 2 * K  # the start needs real repair
     U, info = repair(V, T, U0, K, (verts, axes, vals), ladder_ratio=1.6, ladder_top=3 * K)
     assert len(info["ladder"]) > 2 and info["ladder"][-1] == K
-    A = element_differentials(V, T, U)
-    assert np.all(np.linalg.det(A) > 0)
-    assert np.max(_distortion(A)) <= K * (1 + 1e-6)
-    np.testing.assert_allclose(U[verts, axes], vals, atol=1e-7)  # boundary still on its cube faces
+    _assert_meets(prepared, U, K * (1 + 1e-6))
 
 
 def _distortion(A):
     s = np.linalg.svd(A, compute_uv=False)
     return s[:, 0] / s[:, -1]
+
+
+def _assert_meets(prepared, U, bound):
+    """No flips, σmax/σmin <= bound by SVD, boundary vertices still on their cube faces."""
+    A = element_differentials(prepared.V, prepared.T, U)
+    assert np.all(np.linalg.det(A) > 0)
+    assert np.max(_distortion(A)) <= bound
+    verts, axes, vals = prepared.boundary.constraints()
+    np.testing.assert_allclose(U[verts, axes], vals, atol=1e-7)
 
 
 def test_repair_keeps_a_certified_phase1_point_when_the_main_solve_fails(prepared, monkeypatch):
@@ -285,6 +291,4 @@ def test_repair_keeps_a_certified_phase1_point_when_the_main_solve_fails(prepare
     verts, axes, vals = prepared.boundary.constraints()
     U, info = repair(V, T, prepared.U_harmonic, K, (verts, axes, vals))
     assert info["rounds"] >= 1
-    A = element_differentials(V, T, U)
-    assert np.all(np.linalg.det(A) > 0) and np.max(_distortion(A)) <= K
-    np.testing.assert_allclose(U[verts, axes], vals, atol=1e-7)
+    _assert_meets(prepared, U, K)
