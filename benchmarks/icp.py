@@ -172,8 +172,8 @@ def main() -> None:
             try:
                 hi = max(r.distortion.max for r in results.values() if np.isfinite(r.distortion.max))
                 clim = (1.0, float(min(max(hi, 1.5), 5.0)))
-                from singval.viz import render_surfaces
                 from singval.apps.nonrigid_icp.figures import face_distortion
+                from singval.viz import render_surfaces
 
                 b, base = results["bsi"], results["baseline"]
                 SV, SF = pair.source

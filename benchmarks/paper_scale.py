@@ -68,7 +68,7 @@ def run_eqc_cube(solver: str, quick: bool) -> dict:
 
     N = 10 if quick else 15
     V, T = cube(N)
-    corners = np.flatnonzero(np.all((V == V.min(0)) | (V == V.max(0)), axis=1))
+    corners = np.flatnonzero(np.all((V.min(0) == V) | (V.max(0) == V), axis=1))
     rng = np.random.default_rng(0)
     targets = V[corners] + 0.2 * N * rng.standard_normal((8, 3))
     t0 = time.perf_counter()

@@ -66,7 +66,7 @@ class SingularValueBound:
     """
 
     kind: str
-    fmap: "SimplicialMap"
+    fmap: SimplicialMap
     k: Any
     scale: cp.Variable | None = None
     tau: cp.Variable | None = None

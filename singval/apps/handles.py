@@ -65,7 +65,7 @@ def select_vertices(V: ArrayLike, *, indices: ArrayLike | None = None,
                       dtype=float)
         hi = np.array([np.inf if v is None else v for v in np.broadcast_to(np.asarray(box[1], dtype=object), (d,))],
                       dtype=float)
-        idx = np.flatnonzero(np.all((V >= lo - 1e-9) & (V <= hi + 1e-9), axis=1))
+        idx = np.flatnonzero(np.all((lo - 1e-9 <= V) & (hi + 1e-9 >= V), axis=1))
     if idx.size == 0:
         raise MeshError(f"{name}: the selection contains no vertex (box {box}); widen it or check the mesh's extent "
                         f"{V.min(0).tolist()} .. {V.max(0).tolist()}.")

@@ -1,9 +1,9 @@
 """Singular-value atoms for CVXPY: ``sigma_max``, ``sigma_min`` and their ``Anchor``."""
 
 from singval.atoms.anchor import Anchor
+from singval.atoms.canon import register_canonicalizers
 from singval.atoms.sigma_max import SigmaMax, sigma_max
 from singval.atoms.sigma_min import SigmaMin, anchored_minorant, sigma_min
-from singval.atoms.canon import register_canonicalizers
 
 register_canonicalizers()
 

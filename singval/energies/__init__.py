@@ -5,8 +5,8 @@ once by scipy.sparse (``cp.quad_form``): no per-element auxiliary variables, and
 the Hessian is available to structure-exploiting backends.
 """
 
-from singval.energies.quadratic import aaap, arap, dirichlet, positional
 from singval.energies.conformal import l1cm, lscm
+from singval.energies.quadratic import aaap, arap, dirichlet, positional
 
 ENERGIES = {"arap": arap, "aaap": aaap, "dirichlet": dirichlet, "lscm": lscm, "l1cm": l1cm}
 

@@ -10,8 +10,6 @@ from typing import Literal
 import cvxpy as cp
 import numpy as np
 
-from singval.atoms.anchor import Anchor
-from singval.atoms.sigma_max import SigmaMax
 from singval.atoms.sigma_min import SigmaMin
 from singval.errors import InfeasibleError, SingvalError, SolverError
 from singval.iterate.result import AtomCertificate, IterationRecord, Result

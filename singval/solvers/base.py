@@ -70,5 +70,5 @@ class Backend(ABC):
         return 1.0
 
     @abstractmethod
-    def session(self, rewriter: "Rewriter", options: dict, *, warm_start: bool = True, verbose: bool = False) -> Session:
+    def session(self, rewriter: Rewriter, options: dict, *, warm_start: bool = True, verbose: bool = False) -> Session:
         """Start a session solving ``rewriter``'s problem with solver ``options``."""

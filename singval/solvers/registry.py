@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from singval.errors import SolverError
 from singval.solvers.base import Backend
@@ -35,7 +35,7 @@ def _known() -> dict[str, Backend]:
     return _BACKENDS
 
 
-@lru_cache(maxsize=None)
+@cache
 def _probe(name: str) -> str | None:
     return _known()[name].probe()
 

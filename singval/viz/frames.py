@@ -124,7 +124,7 @@ def plot_geodesic(paths: np.ndarray, slerps: np.ndarray, per_path: Sequence[dict
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     _frame_axes(ax)
-    more = f"; {B - shown} more path(s) in result.json" if B > shown else ""
+    more = f"; {B - shown} more path(s) in result.json" if shown < B else ""
     sub = f"every {stride}th frame (and the last); " if stride > 1 else ""
     ax.set_title(f"ours (solid) vs scipy Slerp (faint, wide); {sub}{_LEGEND}{more}", fontsize=7.5, color="#333333")
     e_ax, s_ax = fig.add_subplot(charts[0, 0]), fig.add_subplot(charts[0, 1])

@@ -71,7 +71,7 @@ def test_unconstrained_arap_exceeds_the_bound_that_bcd_keeps():
 
 def test_eqc_k_sequence_is_monotone_and_certified_and_beats_lscm():
     V, T = square(5)
-    corners = select_vertices(V, indices=np.flatnonzero(np.all((V == V.min(0)) | (V == V.max(0)), axis=1)))
+    corners = select_vertices(V, indices=np.flatnonzero(np.all((V.min(0) == V) | (V.max(0) == V), axis=1)))
     rng = np.random.default_rng(0)
     handles = [Handle(corners, V[corners] + 0.25 * rng.standard_normal((4, 2)), "corners")]
     eq = extremal_quasiconformal(V, T, handles, solver="CLARABEL", init="aaap")
@@ -85,7 +85,7 @@ def test_eqc_k_sequence_is_monotone_and_certified_and_beats_lscm():
 
 def test_eqc_on_a_small_cube_keeps_every_tet_near_the_max():
     V, T = cube(4)
-    corners = np.flatnonzero(np.all((V == V.min(0)) | (V == V.max(0)), axis=1))
+    corners = np.flatnonzero(np.all((V.min(0) == V) | (V.max(0) == V), axis=1))
     rng = np.random.default_rng(1)
     res = extremal_quasiconformal(V, T, [Handle(corners, V[corners] + 0.6 * rng.standard_normal((8, 3)))],
                                   solver="CLARABEL", init="aaap")

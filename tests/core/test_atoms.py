@@ -97,7 +97,7 @@ def test_plain_cvxpy_solve_accepts_atoms():
     value = cp.Problem(cp.Minimize(cp.sum(sv.sigma_max(X))), [X == T]).solve(solver="CLARABEL")
     assert value == pytest.approx(np.linalg.svd(T, compute_uv=False)[:, 0].sum(), rel=1e-6)
     Y = cp.Variable((3, 3))
-    value = cp.Problem(cp.Maximize(sv.sigma_min(Y)), [Y == np.diag([3.0, 2.0, 0.5])]).solve(solver="SCS")
+    value = cp.Problem(cp.Maximize(sv.sigma_min(Y)), [np.diag([3.0, 2.0, 0.5]) == Y]).solve(solver="SCS")
     assert value == pytest.approx(0.5, abs=1e-4)
 
 

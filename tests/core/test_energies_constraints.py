@@ -104,7 +104,7 @@ def test_bounded_constraints_are_certified_and_active(kind, k):
 
 def test_eqc_tau_certifies_distortion_below_k():
     V, T = square(4)
-    corners = np.flatnonzero(np.all((V == V.min(0)) | (V == V.max(0)), axis=1))
+    corners = np.flatnonzero(np.all((V.min(0) == V) | (V.max(0) == V), axis=1))
     rng = np.random.default_rng(3)
     tgt = V[corners] + 0.3 * rng.standard_normal((4, 2))
     fmap = SimplicialMap(V, T)

@@ -1,7 +1,7 @@
 import pytest
 
 from singval.errors import SolverError
-from singval.solvers import default_solver, get_backend, preset_options, usable_solvers, unusable_solvers
+from singval.solvers import default_solver, get_backend, preset_options, unusable_solvers, usable_solvers
 from singval.solvers.presets import loop_tolerance
 
 

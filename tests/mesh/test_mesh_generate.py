@@ -49,7 +49,7 @@ def test_kuhn_split_is_conforming():
     key, c = np.unique(np.sort(faces, axis=1), axis=0, return_counts=True)
     P = V[key[c == 1]]  # (b, 3, 3)
     lo, hi = V.min(0), V.max(0)
-    on_plane = ((P == lo).all(axis=1) | (P == hi).all(axis=1)).any(axis=1)
+    on_plane = ((lo == P).all(axis=1) | (hi == P).all(axis=1)).any(axis=1)
     assert on_plane.all()
 
 

@@ -52,7 +52,7 @@ def distances(P: np.ndarray, V: np.ndarray, F: np.ndarray) -> np.ndarray:
 def test_sphere_run_certifies_and_writes_the_folder(run):
     o, res = run
     assert o.status == "certified" and o.exit_code == 0, o.message
-    assert FILES <= {p.name for p in o.out_dir.iterdir()}
+    assert {p.name for p in o.out_dir.iterdir()} >= FILES
     assert not [p for p in o.out_dir.parent.iterdir() if ".partial-" in p.name]
     assert res["status"] == "certified" and res["app"] == "nonrigid_icp" and res["exit_code"] == 0
     assert res["pictures"] == {"registration": "ok", "sequence": "ok"} and res["notes"] == []

@@ -57,7 +57,7 @@ def differentials(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> np.ndarray:
 def test_sphere_run_certifies_and_writes_the_folder(run):
     o, res = run
     assert o.status == "certified" and o.exit_code == 0, o.message
-    assert FILES <= {p.name for p in o.out_dir.iterdir()}
+    assert {p.name for p in o.out_dir.iterdir()} >= FILES
     assert not [p for p in o.out_dir.parent.iterdir() if ".partial-" in p.name]
     assert res["status"] == "certified" and res["app"] == "parameterization" and res["exit_code"] == 0
     assert res["files"] == ["result.json", "run.log", "mesh.vtu", "convergence.png", "distortion_hist.png",

@@ -62,7 +62,7 @@ def runs(tmp_path_factory):
 def test_shipped_configs_certify_and_write_the_folder(runs, app):
     o, res = runs[app]
     assert o.status == "certified" and o.exit_code == 0, o.message
-    assert FILES <= {p.name for p in o.out_dir.iterdir()} and no_staging_left(o.out_dir.parent)
+    assert {p.name for p in o.out_dir.iterdir()} >= FILES and no_staging_left(o.out_dir.parent)
     assert res["status"] == "certified" and res["exit_code"] == 0 and res["app"] == app
     assert res["files"] == ["result.json", "run.log", "picture.png"] and res["picture"] == "ok"
     assert res["solver"]["name"] == "CLARABEL" and res["solver"]["version"]
@@ -140,7 +140,7 @@ def test_karcher_facts_match_an_independent_mean(runs):
     for j, chain in enumerate(res["chains"]["quat"]):  # chains run from input j to the mean
         C = rot(chain)
         assert len(C) == cfg.n_links + 1 and angle(C[0], R[j])[0] < 1e-9 and angle(C[-1], mean[0])[0] < 1e-9
-    assert 1 - 1e-4 <= f["raw_sigma_min"] and f["raw_sigma_max"] - 1 < cfg.certify.sigma_tol
+    assert f["raw_sigma_min"] >= 1 - 1e-4 and f["raw_sigma_max"] - 1 < cfg.certify.sigma_tol
 
 
 def test_explore_facts_match_recomputation(runs):

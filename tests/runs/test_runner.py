@@ -58,7 +58,7 @@ def test_tiny_run_writes_every_file_and_certifies(tiny_run):
     _, outcome = tiny_run
     assert outcome.status == "certified" and outcome.exit_code == 0, outcome.message
     out = outcome.out_dir
-    assert FILES <= {p.name for p in out.iterdir()}
+    assert {p.name for p in out.iterdir()} >= FILES
     assert no_staging_left(out.parent)
     res = json.loads((out / "result.json").read_text())
     assert res["status"] == "certified" and res["exit_code"] == 0 and res["app"] == "deformation"

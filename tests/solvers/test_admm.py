@@ -97,7 +97,7 @@ def test_admm_from_infeasible_anchors_ends_certified_and_phase1_goes_to_a_conic_
 
 def test_admm_eqc_matches_clarabel():
     V, T = square(5)
-    corners = np.flatnonzero(np.all((V == V.min(0)) | (V == V.max(0)), axis=1))
+    corners = np.flatnonzero(np.all((V.min(0) == V) | (V.max(0) == V), axis=1))
     rng = np.random.default_rng(0)
     h = [Handle(corners, V[corners] + 0.25 * rng.standard_normal((4, 2)))]
     ks = {s: extremal_quasiconformal(V, T, h, solver=s, init="aaap").extra["final_k"] for s in ("CLARABEL", "SINGVAL_ADMM")}

@@ -15,7 +15,7 @@ Entry point: :func:`register_surfaces` → :class:`IcpResult`. Pieces: :mod:`.en
 
 from singval.apps.nonrigid_icp.api import METHODS, IcpResult, register_surfaces
 from singval.apps.nonrigid_icp.correspondence import CorrespondenceOptions, Correspondences, find_correspondences
-from singval.apps.nonrigid_icp.enclosing import EnclosingMesh, Embedding, embed, enclosing_mesh
+from singval.apps.nonrigid_icp.enclosing import Embedding, EnclosingMesh, embed, enclosing_mesh
 from singval.apps.nonrigid_icp.features import heat_kernel_signature
 from singval.apps.nonrigid_icp.measures import (
     IsometricDistortion,

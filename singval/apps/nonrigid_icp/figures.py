@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 __all__ = ["face_distortion", "render_registration", "render_sequence", "plot_distortion_summary"]
 
 
-def face_distortion(result: "IcpResult", U: NDArray | None = None) -> NDArray[np.float64]:
+def face_distortion(result: IcpResult, U: NDArray | None = None) -> NDArray[np.float64]:
     """Isometric distortion per source triangle (of the tet holding its rest centroid), shape (ks,).
 
     Parameters
@@ -40,7 +40,7 @@ def face_distortion(result: "IcpResult", U: NDArray | None = None) -> NDArray[np
     return per[result._face_tets]  # type: ignore[attr-defined]
 
 
-def render_registration(result: "IcpResult", path: str | os.PathLike, *, clim: tuple[float, float] | None = None,
+def render_registration(result: IcpResult, path: str | os.PathLike, *, clim: tuple[float, float] | None = None,
                         show_volume: bool = True, title: str | None = None,
                         window_size: tuple[int, int] | None = None) -> Path:
     """Source S, deformed source Φ(S) and target T side by side (paper Figures 5 and 7).
@@ -83,7 +83,7 @@ def render_registration(result: "IcpResult", path: str | os.PathLike, *, clim: t
                            titles=titles, window_size=window_size, show_edges=False)
 
 
-def render_sequence(result: "IcpResult", path: str | os.PathLike, *, steps: int = 5,
+def render_sequence(result: IcpResult, path: str | os.PathLike, *, steps: int = 5,
                     clim: tuple[float, float] | None = None, with_target: bool = True,
                     window_size: tuple[int, int] | None = None) -> Path:
     """The deformation sequence ``Φ⁽ⁿ⁾(S)`` towards the target (paper Figure 9), one row.

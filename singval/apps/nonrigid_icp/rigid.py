@@ -40,13 +40,13 @@ class Similarity:
         """Transform points ``X`` (p, 3)."""
         return self.scale * np.asarray(X, dtype=float) @ self.R.T + self.t
 
-    def compose(self, other: "Similarity") -> "Similarity":
+    def compose(self, other: Similarity) -> Similarity:
         """``self ∘ other``."""
         return Similarity(self.R @ other.R, self.scale * other.t @ self.R.T + self.t, self.scale * other.scale,
                           self.rms)
 
     @staticmethod
-    def identity() -> "Similarity":
+    def identity() -> Similarity:
         """The identity."""
         return Similarity(np.eye(3), np.zeros(3), 1.0)
 

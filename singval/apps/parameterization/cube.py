@@ -71,7 +71,7 @@ def face_masks(S: NDArray[np.float64], tol: float = _TOL) -> NDArray[np.int64]:
     """Bit mask of the cube faces each direction (n, 3) lies on (1 bit inside a face, 2 on an edge, 3 at a corner)."""
     A = np.abs(S)
     top = A.max(axis=1, keepdims=True)
-    on = A >= top * (1 - tol)
+    on = top * (1 - tol) <= A
     mask = np.zeros(len(S), dtype=np.int64)
     for ax in range(3):
         bit = np.where(S[:, ax] >= 0, 1 << (2 * ax), 1 << (2 * ax + 1))
@@ -173,7 +173,7 @@ def _cut_edges(V, T, S, mask, snap, stats):
             P = (1 - t) * S[v] + t * S[w]
             old = S[v].copy()
             S[v] = P / np.linalg.norm(P)
-            fan = F[(F == v).any(axis=1)]
+            fan = F[(v == F).any(axis=1)]
             if np.any(np.einsum("ij,ij->i", S[fan[:, 0]], np.cross(S[fan[:, 1]], S[fan[:, 2]])) <= 0):
                 S[v] = old
                 return False
@@ -232,7 +232,7 @@ def _insert_corners(V, T, S, mask, stats):
         v = int(tri[np.argmax(S[tri] @ c)])
         old_S, old_m = S[v].copy(), mask[v]
         S[v], mask[v] = c, union
-        fan = F[(F == v).any(axis=1)]
+        fan = F[(v == F).any(axis=1)]
         ok = np.all(np.einsum("ij,ij->i", S[fan[:, 0]], np.cross(S[fan[:, 1]], S[fan[:, 2]])) > 0)
         ok = ok and np.all(_POP[mask[fan[:, 0]] & mask[fan[:, 1]] & mask[fan[:, 2]]] == 1)
         if ok:

@@ -22,8 +22,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from singval.viz.figure import new_figure, save_png
-
 import numpy as np
 
 from singval.runs.batch.stats import (
@@ -35,6 +33,7 @@ from singval.runs.batch.stats import (
     solver_label,
     table_by_problem,
 )
+from singval.viz.figure import new_figure, save_png
 
 __all__ = ["Link", "report_blocks", "write_report"]
 

@@ -41,8 +41,8 @@ class AdmmSession(Session):
     def solve(self, phase1: bool = False) -> StepInfo:
         if phase1:
             if self._fallback is None:
-                from singval.solvers.registry import get_backend
                 from singval.solvers.presets import preset_options
+                from singval.solvers.registry import get_backend
 
                 backend = get_backend(self.phase1_solver)
                 self._fallback = backend.session(self.rewriter, preset_options(backend.name, "default"),

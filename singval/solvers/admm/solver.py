@@ -30,8 +30,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from singval.errors import SolverError
-from singval.solvers.admm.extract import StructuredProblem
 from singval.solvers.admm import kernels
+from singval.solvers.admm.extract import StructuredProblem
 from singval.solvers.admm.projections import project_anchored_min, project_ball, project_sigma_max_epigraph
 
 __all__ = ["AdmmOptions", "AdmmSolver"]
