@@ -8,11 +8,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from singval.metrics import Certificate
+from singval.names import RunStatus
 
 __all__ = ["MapResult", "CERTIFIED", "BOUND_VIOLATED"]
 
-CERTIFIED = "certified"
-BOUND_VIOLATED = "bound_violated"
+CERTIFIED = RunStatus.CERTIFIED
+BOUND_VIOLATED = RunStatus.BOUND_VIOLATED
 
 
 @dataclass

@@ -45,6 +45,7 @@ from singval.metrics.rotation_checks import (
     riemannian_means,
     slerp_path,
 )
+from singval.names import RunStatus
 from singval.runs.outputs import history_totals
 from singval.viz.frames import draw_frame, plot_explore, plot_geodesic, plot_karcher
 
@@ -67,8 +68,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-CERTIFIED = "certified"
-BOUND_VIOLATED = "bound_violated"
+CERTIFIED = RunStatus.CERTIFIED
+BOUND_VIOLATED = RunStatus.BOUND_VIOLATED
 CONVENTIONS = {
     "quaternion": "[x, y, z, w], scalar last (scipy), w >= 0",
     "rotvec": "axis * angle, radians",

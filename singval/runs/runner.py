@@ -20,6 +20,7 @@ from rich.console import Console
 
 from singval.config import RunConfigBase, config_dict, key_lines, load_config
 from singval.errors import ConfigError, InfeasibleError, SingvalError, SolverError
+from singval.names import RunStatus
 from singval.runs.apps import get_runner
 from singval.runs.folder import StagedFolder, check_destination
 from singval.runs.outputs import write_failure_outputs, write_json
@@ -39,12 +40,12 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-CERTIFIED = "certified"
-BOUND_VIOLATED = "bound_violated"
-INFEASIBLE = "infeasible"
-SOLVER_ERROR = "solver_error"
+CERTIFIED = RunStatus.CERTIFIED
+BOUND_VIOLATED = RunStatus.BOUND_VIOLATED
+INFEASIBLE = RunStatus.INFEASIBLE
+SOLVER_ERROR = RunStatus.SOLVER_ERROR
 #: Bad input: nothing was run or written.
-INVALID = "invalid"
+INVALID = RunStatus.INVALID
 EXIT_CODES = {CERTIFIED: 0, BOUND_VIOLATED: 3, INFEASIBLE: 1, SOLVER_ERROR: 1, INVALID: 2}
 
 
