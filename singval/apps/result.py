@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from singval.display import facts_html, facts_repr
 from singval.metrics import Certificate
 from singval.names import RunStatus
 
@@ -63,6 +65,30 @@ class MapResult:
         """Whether the result is certified."""
         return self.status == CERTIFIED
 
+    def facts(self) -> dict[str, Any]:
+        """The headline facts shown by ``repr`` and in Jupyter."""
+        c = self.certificate
+        return {
+            "app": self.app, "status": self.status, "objective": self.objective, "solver": self.solver,
+            "mesh": f"{len(self.V)} vertices, {len(self.T)} elements (d={self.V.shape[1]})",
+            "iterations": self.n_main, "max_distortion": float(c.distortion.max()) if c.distortion.size else None,
+            "sigma_range": f"[{c.sigma_min.min():.6g}, {c.sigma_max.max():.6g}]" if c.sigma_max.size else None,
+            "flips": c.flips, "bounds": c.bounds or None, "worst_violation": c.worst_violation,
+            "time": f"{self.total_time:.3g} s",
+        }
+
+    @property
+    def n_main(self) -> int:
+        """Main-phase solves in :attr:`iterations`."""
+        return len([r for r in self.iterations if r.get("phase") == "main"])
+
+    def __repr__(self) -> str:
+        return facts_repr("MapResult", self.facts())
+
+    def _repr_html_(self) -> str:
+        history = [r.get("objective") for r in self.iterations if r.get("phase") == "main"]
+        return facts_html(f"singval MapResult ({self.app})", self.facts(), history)
+
     def summary(self) -> dict:
         """JSON-ready summary (no arrays)."""
         return {
@@ -73,7 +99,7 @@ class MapResult:
             "solver_version": self.solver_version,
             "n_vertices": int(len(self.V)),
             "n_elements": int(len(self.T)),
-            "iterations": len([r for r in self.iterations if r.get("phase") == "main"]),
+            "iterations": self.n_main,
             "total_time": self.total_time,
             "certificate": self.certificate.summary(),
             "extra": self.extra,

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
+
+from singval.display import facts_html, facts_repr
 
 __all__ = ["IterationRecord", "AtomCertificate", "Result"]
 
@@ -77,6 +80,9 @@ class AtomCertificate:
         """Plain-dict form (JSON-ready)."""
         return asdict(self)
 
+    def __repr__(self) -> str:
+        return facts_repr("AtomCertificate", self.to_dict())
+
 
 @dataclass
 class Result:
@@ -141,6 +147,26 @@ class Result:
         """Summed rewrite/compile/solve/re-anchor seconds over all iterations."""
         keys = ("rewrite_time", "compile_time", "solve_time", "reanchor_time")
         return {k: float(sum(getattr(r, k) for r in self.iterations)) for k in keys}
+
+    def facts(self) -> dict[str, Any]:
+        """The headline facts shown by ``repr`` and in Jupyter (scalars and short strings)."""
+        c = self.certificate
+        n_mats = sum(int(np.prod(np.shape(a)[:-2], dtype=int)) for a in self.anchors.values())
+        return {
+            "status": self.status, "solver": self.solver, "objective": self.objective,
+            "iterations": self.n_iterations, "phase1_slack": self.phase1_slack,
+            "sigma_range": None if c is None else f"[{c.sigma_min:.6g}, {c.sigma_max:.6g}]",
+            "flips": None if c is None else c.flips,
+            "max_violation": None if c is None else c.max_violation,
+            "anchors": f"{len(self.anchors)} ({n_mats} matrices)" if self.anchors else None,
+            "time": f"{self.total_time:.3g} s", "message": self.message,
+        }
+
+    def __repr__(self) -> str:
+        return facts_repr("Result", self.facts())
+
+    def _repr_html_(self) -> str:
+        return facts_html("singval.Result", self.facts(), self.objective_history)
 
     def to_dict(self) -> dict:
         """JSON-ready summary (anchors left out; they can be large)."""

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from singval.display import facts_html, facts_repr
 from singval.errors import BoundError, ShapeError
 
 __all__ = ["Certificate", "certify", "singular_values"]
@@ -84,6 +86,22 @@ class Certificate:
             "rtol": float(self.rtol),
             "ok": bool(self.ok),
         }
+
+    def facts(self) -> dict[str, Any]:
+        """The headline facts shown by ``repr`` and in Jupyter."""
+        m = int(np.size(self.sigma_max))
+        return {
+            "ok": self.ok, "matrices": m,
+            "sigma_range": f"[{self.sigma_min.min():.6g}, {self.sigma_max.max():.6g}]" if m else None,
+            "max_distortion": float(self.distortion.max()) if m else None, "flips": self.flips,
+            "bounds": self.bounds or None, "worst_violation": self.worst_violation, "rtol": self.rtol,
+        }
+
+    def __repr__(self) -> str:
+        return facts_repr("Certificate", self.facts())
+
+    def _repr_html_(self) -> str:
+        return facts_html("singval.Certificate", self.facts())
 
     def to_dict(self) -> dict:
         """Everything, arrays as lists."""

@@ -24,6 +24,7 @@ import numpy as np
 from singval.apps.result import BOUND_VIOLATED, CERTIFIED
 from singval.config.models import NonrigidIcpConfig
 from singval.runs.outputs import history_totals
+from singval.viz.colors import color_range
 
 __all__ = ["isometric_facts", "plot_icp_convergence", "write_icp_outputs"]
 
@@ -168,9 +169,7 @@ def write_icp_outputs(res, cfg: NonrigidIcpConfig, inputs: Any, folder: Path) ->
     save(folder / "target.vtu", TV, TF, point_data={"distance_to_deformed": t2s})
 
     name = cfg.name or cfg.app
-    fin = iso["per_element"][np.isfinite(iso["per_element"])]
-    hi = float(max(k, fin.max() if fin.size else k))
-    clim = (1.0, hi)
+    clim = color_range(iso["per_element"], k, floor=1.0)  # shared by both pictures, so their colours compare
     pics = {
         "registration": _picture("registration.png", res.render, folder / "registration.png", clim=clim),
         "sequence": _picture("sequence.png", res.render_sequence, folder / "sequence.png",

@@ -125,17 +125,19 @@ def _pad3(X: np.ndarray) -> np.ndarray:
     return X if X.shape[1] == 3 else np.column_stack([X, np.zeros(len(X))])
 
 
-def _render(U: np.ndarray, T: np.ndarray, dist: np.ndarray, path: Path, title: str) -> str | None:
+def _render(U: np.ndarray, T: np.ndarray, dist: np.ndarray, path: Path, title: str,
+            bound: float | None = None) -> str | None:
     """render.png; returns None or why it could not be made (a run does not fail for a picture)."""
     from singval.viz import RenderError, render_mesh
 
     fin = dist[np.isfinite(dist)]
-    scalars, name = dist, "distortion"
+    scalars, name, floor = dist, "distortion", 1.0
     if fin.size and fin.max() > 10 * max(fin.min(), 1.0):
         with np.errstate(divide="ignore"):
-            scalars, name = np.log10(dist), "log10 dist"
+            scalars, name, floor = np.log10(dist), "log10 dist", 0.0
+        bound = None if bound is None else float(np.log10(bound))
     try:
-        render_mesh(U, T, path, cell_scalars=scalars, scalar_name=name, title=title)
+        render_mesh(U, T, path, cell_scalars=scalars, scalar_name=name, title=title, bound=bound, floor=floor)
     except (RenderError, RuntimeError, OSError) as exc:
         log.warning("render.png not written: %s", exc)
         return f"{type(exc).__name__}: {exc}"
@@ -186,7 +188,7 @@ def write_map_outputs(result: MapResult, cfg: RunConfigBase, inputs: Any, folder
     fin = dist[np.isfinite(dist)]
     render_problem = _render(U, T, dist, folder / "render.png",
                              f"{name}: max distortion {fin.max() if fin.size else float('nan'):.4g}, "
-                             f"flips {cert.flips}")
+                             f"flips {cert.flips}", bound)
     summary = cert.summary()
     summary["fraction_within_5pct_of_max_distortion"] = float(np.mean(dist >= 0.95 * fin.max())) if fin.size else None
     summary["app_reported"] = app_cert.summary()

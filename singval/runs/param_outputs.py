@@ -20,6 +20,7 @@ import numpy as np
 from singval.apps.result import BOUND_VIOLATED, CERTIFIED, MapResult
 from singval.config.models import ParameterizationConfig
 from singval.runs.outputs import certificate_of, history_totals
+from singval.viz.colors import color_range
 
 __all__ = ["boundary_facts", "render_figure3", "write_param_outputs"]
 
@@ -41,7 +42,8 @@ def boundary_facts(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> dict:
 
 
 def render_figure3(V: np.ndarray, T: np.ndarray, U: np.ndarray, scalars: np.ndarray, path: Path, *, name: str,
-                   scalar_name: str, clim: tuple[float, float] | None, axis: int = 2) -> Path:
+                   scalar_name: str, clim: tuple[float, float] | None, axis: int = 2,
+                   bound: float | None = None) -> Path:
     """Figure 3 style: the rest mesh and its cube image, then both cut open at the rest mid-plane.
 
     Parameters
@@ -54,6 +56,8 @@ def render_figure3(V: np.ndarray, T: np.ndarray, U: np.ndarray, scalars: np.ndar
     clim : (float, float) or None
     axis : int
         The cut keeps the tets whose rest centroid has coordinate ``axis`` <= 0 (the rest mesh is centred).
+    bound : float, optional
+        Marked on the colour bar (the bcd bound k when colouring by distortion).
     """
     from singval.viz import render_surfaces
 
@@ -64,7 +68,7 @@ def render_figure3(V: np.ndarray, T: np.ndarray, U: np.ndarray, scalars: np.ndar
         [(V, T), (U, T), (V, cut), (U, cut)], path,
         cell_scalars=[scalars, scalars, scalars[keep], scalars[keep]], scalar_name=scalar_name, clim=clim,
         titles=[f"{name}: rest mesh", "cube image", f"rest, cut at {axis_name} = 0", "image of the cut"],
-        show_edges=len(T) <= 20000)
+        show_edges=len(T) <= 20000, bound=bound)
 
 
 def _figure(V, T, U, scalars, path, **kw) -> str | None:
@@ -136,10 +140,11 @@ def write_param_outputs(result: MapResult, cfg: ParameterizationConfig, inputs: 
     plot_convergence(result.iterations, folder / "convergence.png", title=title, bound=k)
     plot_distortion_hist(dist, folder / "distortion_hist.png", bound=k, bound_label="bcd bound k", title=title)
     if cfg.color_by == "dirichlet":
-        scalars, sname, clim = dens, "Dirichlet ||A||²", None
+        scalars, sname, clim, mark = dens, "Dirichlet ||A||²", None, None
     else:
-        scalars, sname, clim = dist, "distortion", (1.0, max(k, float(dist.max())))
-    picture = _figure(V, T, U, scalars, folder / "figure3.png", name=name, scalar_name=sname, clim=clim)
+        scalars, sname, clim, mark = dist, "distortion", color_range(dist, k, floor=1.0), k
+    picture = _figure(V, T, U, scalars, folder / "figure3.png", name=name, scalar_name=sname, clim=clim,
+                      bound=mark)
 
     f_init = float(e["f_init"])
     times = _times(result)

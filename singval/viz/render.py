@@ -24,6 +24,7 @@ from singval.atomic import atomic_target
 from singval.errors import SingvalError
 from singval.mesh._arrays import as_elements, as_vertices
 from singval.mesh.topology import boundary_faces
+from singval.viz.colors import bound_annotation, color_range
 
 __all__ = ["RenderError", "render_mesh", "render_surfaces", "rendering_available"]
 
@@ -158,7 +159,8 @@ def render_mesh(V: np.ndarray, T: np.ndarray, path: PathLike, cell_scalars: np.n
                 scalar_name: str = "distortion", clim: tuple[float, float] | None = None,
                 cmap: str = "viridis", title: str | None = None,
                 window_size: tuple[int, int] = (1024, 768), show_edges: bool = True,
-                camera: str | Sequence | None = None) -> Path:
+                camera: str | Sequence | None = None, bound: float | None = None,
+                floor: float | None = None) -> Path:
     """Render a mesh off-screen to a PNG, coloured by per-element scalars.
 
     Tet meshes show their boundary surface (each boundary triangle takes the
@@ -177,7 +179,7 @@ def render_mesh(V: np.ndarray, T: np.ndarray, path: PathLike, cell_scalars: np.n
     scalar_name : str
         Name on the colour bar.
     clim : (float, float), optional
-        Colour range; default the data range.
+        Colour range; default :func:`singval.viz.colors.color_range` of the data, ``bound`` and ``floor``.
     cmap : str
         Matplotlib colour map name.
     title : str, optional
@@ -187,6 +189,11 @@ def render_mesh(V: np.ndarray, T: np.ndarray, path: PathLike, cell_scalars: np.n
     camera : str or camera position, optional
         ``"iso"`` (default for 3D), ``"xy"`` (default for 2D), ``"xz"``, ``"yz"``,
         or a pyvista camera position.
+    bound : float, optional
+        The bound the scalars are held to: marked on the colour bar when inside the range, named in
+        its title otherwise.
+    floor : float, optional
+        Lower end of the default range (e.g. 1 for distortions).
 
     Returns
     -------
@@ -196,7 +203,7 @@ def render_mesh(V: np.ndarray, T: np.ndarray, path: PathLike, cell_scalars: np.n
     return render_surfaces([(V, T)], path, cell_scalars=None if cell_scalars is None else [cell_scalars],
                            scalar_name=scalar_name, clim=clim, cmap=cmap,
                            titles=None if title is None else [title], window_size=window_size,
-                           show_edges=show_edges, camera=camera)
+                           show_edges=show_edges, camera=camera, bound=bound, floor=floor)
 
 
 def render_surfaces(meshes: Sequence[MeshArrays], path: PathLike,
@@ -204,7 +211,8 @@ def render_surfaces(meshes: Sequence[MeshArrays], path: PathLike,
                     scalar_name: str = "distortion", clim: tuple[float, float] | None = None,
                     cmap: str = "viridis", titles: Sequence[str] | None = None,
                     window_size: tuple[int, int] | None = None, show_edges: bool = True,
-                    camera: str | Sequence | None = None, same_scale: bool = True) -> Path:
+                    camera: str | Sequence | None = None, same_scale: bool = True,
+                    bound: float | None = None, floor: float | None = None) -> Path:
     """Render several meshes side by side (one row) into one PNG.
 
     Parameters
@@ -224,6 +232,8 @@ def render_surfaces(meshes: Sequence[MeshArrays], path: PathLike,
     same_scale : bool
         Draw every panel at the same zoom (the one that fits the largest mesh),
         each centred on its own mesh, so sizes are comparable.
+    bound, floor : float, optional
+        As :func:`render_mesh`.
 
     Returns
     -------
@@ -241,11 +251,10 @@ def render_surfaces(meshes: Sequence[MeshArrays], path: PathLike,
     polys = [_surface(V, T, s, scalar_name) for (V, T), s in zip(meshes, scalars)]
     if clim is None:
         vals = [p.cell_data[scalar_name] for p, _ in polys if scalar_name in p.cell_data]
-        vals = np.concatenate(vals) if vals else np.zeros(0)
-        vals = vals[np.isfinite(vals)]
-        if vals.size:
-            lo, hi = float(vals.min()), float(vals.max())
-            clim = (lo, hi if hi > lo else lo + max(abs(lo), 1.0) * 1e-6)
+        clim = color_range(vals, bound, floor=floor)
+    marks = bound_annotation(bound, clim)
+    # the bound is named under the title (and ticked on the bar when it lies in the range)
+    bar_title = scalar_name if bound is None else f"{scalar_name}\nbound {bound:.3g}"
     colour_bar = any(s is not None for s in scalars)
     if window_size is None:
         window_size = (1024, 768) if k == 1 else (512 * k + _BAR_PX, 512)
@@ -272,9 +281,13 @@ def render_surfaces(meshes: Sequence[MeshArrays], path: PathLike,
                 _same_zoom([plotter.renderers[i].camera for i in range(k)])
             if colour_bar:
                 plotter.subplot(0, k)
-                plotter.add_scalar_bar(title=scalar_name, mapper=mapper, vertical=True, fmt="%.3g",
-                                       color="black", position_x=0.05, position_y=0.12, width=0.55,
-                                       height=0.75, title_font_size=14, label_font_size=12)
+                if marks and mapper is not None:
+                    mapper.lookup_table.annotations = marks
+                bar = plotter.add_scalar_bar(title=bar_title, mapper=mapper, vertical=True, fmt="%.3g",
+                                             color="black", position_x=0.05, position_y=0.12, width=0.55,
+                                             height=0.75, title_font_size=14, label_font_size=12)
+                if marks:
+                    bar.GetAnnotationTextProperty().SetColor(0.8, 0.0, 0.0)
             return _atomic_screenshot(plotter, Path(path))
         finally:
             plotter.close()

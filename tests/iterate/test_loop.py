@@ -107,9 +107,12 @@ def test_truly_infeasible_bounds_raise_with_the_slack():
 
 def test_solve_method_and_result_fields():
     prob, inner = geodesic_problem(np.eye(3), rot_z(60), 3)
-    res = prob.solve(method="singval", solver="CLARABEL")
-    assert isinstance(res, sv.Result)
-    assert prob.value == pytest.approx(res.objective)
+    value = prob.solve(method="singval", solver="CLARABEL")
+    assert isinstance(value, float)  # CVXPY's convention: solve() returns the optimal value
+    res = prob.solver_stats.extra_stats["singval"]
+    assert isinstance(res, sv.Result) and prob.singval_result is res
+    assert prob.value == pytest.approx(value) and value == pytest.approx(res.objective)
+    assert prob.status == "optimal" and prob.solver_stats.num_iters == res.n_iterations
     rec = res.iterations[0]
     assert rec.compile_time > 0 and rec.solve_time > 0 and rec.solver_iterations > 0
     assert set(res.totals()) == {"rewrite_time", "compile_time", "solve_time", "reanchor_time"}

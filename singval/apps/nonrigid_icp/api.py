@@ -8,7 +8,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,6 +22,7 @@ from singval.apps.nonrigid_icp.loops import Workspace, baseline_loop, bsi_loop
 from singval.apps.nonrigid_icp.measures import IsometricDistortion, isometric_distortion
 from singval.apps.nonrigid_icp.rigid import Similarity, rigid_align
 from singval.apps.result import BOUND_VIOLATED, CERTIFIED, MapResult
+from singval.display import facts_html, facts_repr
 from singval.errors import BoundError, MeshError, SingvalError
 from singval.mesh import element_differentials, load_surface
 from singval.metrics import certify
@@ -93,6 +94,21 @@ class IcpResult:
     def certified(self) -> bool:
         """Whether the volumetric map satisfies bsi(``k_max``) with no flipped tet (from its final positions)."""
         return self.map.ok
+
+    def facts(self) -> dict[str, Any]:
+        """The headline facts shown by ``repr`` and in Jupyter."""
+        last = self.history[-1] if self.history else {}
+        return {"method": self.method, "status": self.map.status, "k_max": self.k_max,
+                "max_distortion": self.distortion.max, "flips": self.distortion.flips,
+                "fit_rms": last.get("fit_rms"), "iterations": len(self.history) - 1,
+                "mesh": f"{len(self.map.V)} vertices, {len(self.map.T)} tets", "solver": self.map.solver,
+                "time": f"{self.total_time:.3g} s"}
+
+    def __repr__(self) -> str:
+        return facts_repr("IcpResult", self.facts())
+
+    def _repr_html_(self) -> str:
+        return facts_html("singval IcpResult", self.facts(), [h.get("fit_rms") for h in self.history], "fit RMS")
 
     def summary(self) -> dict:
         """JSON-ready scalars."""

@@ -68,8 +68,6 @@ def render_registration(result: IcpResult, path: str | os.PathLike, *, clim: tup
     TV, TF = result.target
     per = result.distortion.per_element
     dist_f = face_distortion(result)
-    hi = float(max(result.k_max, np.nanmax(per[np.isfinite(per)]) if np.isfinite(per).any() else result.k_max))
-    clim = clim or (1.0, hi)
     pre = f"{title}: " if title else ""
     meshes = [(SV, SF), (result.deformed, SF), (TV, TF)]
     scalars: list = [None, dist_f, None]
@@ -80,7 +78,7 @@ def render_registration(result: IcpResult, path: str | os.PathLike, *, clim: tup
         scalars.insert(2, per)
         titles.insert(2, f"{pre}volumetric map")
     return render_surfaces(meshes, path, cell_scalars=scalars, scalar_name="distortion", clim=clim,
-                           titles=titles, window_size=window_size, show_edges=False)
+                           titles=titles, window_size=window_size, show_edges=False, bound=result.k_max, floor=1.0)
 
 
 def render_sequence(result: IcpResult, path: str | os.PathLike, *, steps: int = 5,
@@ -120,10 +118,8 @@ def render_sequence(result: IcpResult, path: str | os.PathLike, *, steps: int = 
         meshes.append(result.target)
         scalars.append(None)
         titles.append("target")
-    finite = np.concatenate([s[np.isfinite(s)] for s in scalars if s is not None])
-    clim = clim or (1.0, float(max(result.k_max, finite.max() if finite.size else result.k_max)))
     return render_surfaces(meshes, path, cell_scalars=scalars, scalar_name="distortion", clim=clim,
-                           titles=titles, window_size=window_size, show_edges=False)
+                           titles=titles, window_size=window_size, show_edges=False, bound=result.k_max, floor=1.0)
 
 
 def plot_distortion_summary(rows: Sequence[dict], path: str | os.PathLike, *,

@@ -13,6 +13,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from singval.apps.rotations._base import Array, _as_rotations
 from singval.apps.rotations.karcher import KarcherSolution, _uniqueness_warning, enclosing_radius, karcher_mean
+from singval.display import facts_html, facts_repr
 from singval.errors import ShapeError
 from singval.rotations import geodesic_angle
 
@@ -70,6 +71,19 @@ class ExploreResult:
     def iterations(self) -> int:
         """Main-phase solves summed over all cells."""
         return sum(s.iterations for s in self.solutions)
+
+    def facts(self) -> dict[str, Any]:
+        """The headline facts shown by ``repr`` and in Jupyter."""
+        rows, cols = np.asarray(self.ours).shape[:2]
+        return {"grid": f"{rows} x {cols}", "border_curve_deg_ours": self.max_border("ours"),
+                "border_curve_deg_alexa": self.max_border("alexa"), "solves": len(self.solutions),
+                "iterations": self.iterations, "time": f"{self.time:.3g} s"}
+
+    def __repr__(self) -> str:
+        return facts_repr("ExploreResult", self.facts())
+
+    def _repr_html_(self) -> str:
+        return facts_html("singval ExploreResult", self.facts())
 
 
 # input checking

@@ -21,6 +21,7 @@ from singval.apps.rotations._base import (
     _solver_and_options,
     discrete_energy,
 )
+from singval.display import facts_html, facts_repr
 from singval.errors import ShapeError, SingvalError
 from singval.iterate import Result
 from singval.rotations import project_to_rotations
@@ -61,6 +62,19 @@ class GeodesicSolution:
     def max_iterations(self) -> int:
         """Most main-phase solves of any one run."""
         return max((r.n_iterations for r in self.results), default=0)
+
+    def facts(self) -> dict[str, Any]:
+        """The headline facts shown by ``repr`` and in Jupyter."""
+        p = np.asarray(self.path)
+        return {"paths": 1 if p.ndim == 3 else p.shape[0], "segments": p.shape[-3] - 1,
+                "energy": float(np.max(self.energy)), "orthogonality_error": self.orthogonality_error,
+                "iterations": self.iterations, "time": f"{self.time:.3g} s"}
+
+    def __repr__(self) -> str:
+        return facts_repr("GeodesicSolution", self.facts())
+
+    def _repr_html_(self) -> str:
+        return facts_html("singval GeodesicSolution", self.facts())
 
 
 def geodesic(

@@ -22,6 +22,7 @@ from singval.apps.rotations._base import (
     discrete_energy,
 )
 from singval.apps.rotations.geodesic import GeodesicSolution, geodesic
+from singval.display import facts_html, facts_repr
 from singval.errors import ParameterValueError, ShapeError, SingvalError
 from singval.rotations import geodesic_angle, project_to_rotations
 
@@ -68,6 +69,20 @@ class KarcherSolution:
         """Main-phase solves of the final problem (22)."""
         main = self.results.get("main")
         return 0 if main is None else main.n_iterations
+
+    def facts(self) -> dict[str, Any]:
+        """The headline facts shown by ``repr`` and in Jupyter."""
+        g = np.asarray(self.geodesics)
+        angle = float(np.degrees(np.arccos(np.clip((np.trace(self.mean) - 1.0) / 2.0, -1.0, 1.0))))
+        return {"inputs": len(self.weights), "links": g.shape[1] - 1 if g.ndim == 4 else None,
+                "mean_angle_deg": angle, "energy": self.energy, "radius_deg": float(np.degrees(self.radius)),
+                "unique": self.unique, "iterations": self.iterations, "time": f"{self.time:.3g} s"}
+
+    def __repr__(self) -> str:
+        return facts_repr("KarcherSolution", self.facts())
+
+    def _repr_html_(self) -> str:
+        return facts_html("singval KarcherSolution", self.facts())
 
     @property
     def total_iterations(self) -> int:

@@ -1,0 +1,81 @@
+"""Colour ranges chosen from the data and the bound: one rule for every render and figure writer."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["BOUND_SLACK", "color_range", "bound_annotation"]
+
+#: the range is stretched up to the bound when the bound is at most this factor above the data's maximum, so a
+#: map that nearly reaches its bound shows the bound at the top of the colour bar; a bound far above the data
+#: (e.g. ICP's k_max = 5 on distortions of 1-1.5) leaves the range to the data, so the variation stays visible
+BOUND_SLACK = 1.25
+
+
+def _finite(values: ArrayLike | Iterable[ArrayLike]) -> np.ndarray:
+    if isinstance(values, np.ndarray):
+        arrays = [values]
+    elif isinstance(values, list | tuple) and values and not np.isscalar(values[0]):
+        arrays = [np.asarray(v, dtype=float).ravel() for v in values if v is not None]
+    else:
+        arrays = [np.asarray(values, dtype=float)]
+    flat = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays]) if arrays else np.zeros(0)
+    return flat[np.isfinite(flat)]
+
+
+def color_range(values: ArrayLike | Iterable[ArrayLike], bound: float | None = None, *,
+                floor: float | None = None) -> tuple[float, float]:
+    """The colour range ``(lo, hi)`` for per-element values and an optional upper bound.
+
+    ``hi`` is the data's maximum, raised to ``bound`` when the bound lies within :data:`BOUND_SLACK` of it
+    (a bound far above the data would squeeze the colours into one end); ``lo`` is ``floor`` (e.g. 1 for a
+    distortion), or the data's minimum. Every finite value lies in ``[lo, hi]`` unless it is below ``floor``.
+
+    Parameters
+    ----------
+    values : array_like, shape (m,), or a sequence of such arrays
+        Values to colour (NaN and inf are ignored).
+    bound : float, optional
+        The bound the values are held to (marked by :func:`bound_annotation`).
+    floor : float, optional
+        Fixed lower end.
+
+    Returns
+    -------
+    (float, float)
+        ``lo < hi``.
+    """
+    v = _finite(values)
+    if v.size == 0:
+        lo = 0.0 if floor is None else float(floor)
+        hi = float(bound) if bound is not None and bound > lo else lo + 1.0
+        return lo, hi
+    lo = float(v.min()) if floor is None else float(floor)
+    hi = float(v.max())
+    if bound is not None and np.isfinite(bound) and hi <= bound <= BOUND_SLACK * max(hi, 1e-300):
+        hi = float(bound)
+    if hi <= lo:
+        hi = lo + max(abs(lo), 1.0) * 1e-6
+    return lo, hi
+
+
+def bound_annotation(bound: float | None, clim: tuple[float, float], label: str = "bound") -> dict[float, str]:
+    """Annotations for a pyvista colour bar marking ``bound`` when it lies in ``clim`` (else none).
+
+    Parameters
+    ----------
+    bound : float, optional
+    clim : (float, float)
+    label : str
+
+    Returns
+    -------
+    dict of float to str
+        ``{bound: "bound 2"}`` or ``{}``.
+    """
+    if bound is None or not np.isfinite(bound) or not clim[0] <= bound <= clim[1]:
+        return {}
+    return {float(bound): f"{label} {bound:.3g}"}
