@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Figure 2 (Kovalsky et al. 2014): the bar bent hard, ARAP energy with bounded conformal
 # distortion bcd(C = 2). Setup facts: docs/paper-setups.md, "Figure 2 — bar deformation".
 #

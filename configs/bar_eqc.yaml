@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Figure 2 bar (Kovalsky et al. 2014; setups: docs/paper-setups.md). Default grid 15 x 3 x 3
 # vertices over the paper's extent x = 1..30, y = 1..5, z = 1..5 (336 tets, < 1 min); the paper's
 # exact grid: singval run CONFIG --set mesh.counts=[30,5,5].

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Figure 1 (Kovalsky et al. 2014; setups: docs/paper-setups.md): extremal quasiconformal map
 # of a cube whose 8 corners are moved at random (0.2 N standard normal per coordinate, N = 15).
 # Default grid 6 x 6 x 6 vertices over the paper's extent 1..15 (750 tets, < 1 min); the paper's

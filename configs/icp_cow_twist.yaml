@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Non-rigid ICP (§6.2, Figures 5–9) of pymeshlab's cow sample to a twisted copy of itself, as benchmarks/icp.py
 # runs its "cow-twist" pair (seed 4; k_max 1.5, Δ = 0.05, 5 extra iterations, 2 solves each, ≤ 3000 tets),
 # where the baseline flips tets and bsi-ICP does not (compare with --set method=baseline).

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Non-rigid ICP with bounded isometric distortion (Kovalsky et al. 2014, §6.2, Figures 5–9): a tet mesh M
 # enclosing the source is deformed so that the source fits the target (two-sided closest-point fit, eq. 16,
 # plus aaap smoothness) subject to bsi(k) with k⁽ⁿ⁾ = 1 + nΔ up to k_max (method bsi); the baseline replaces

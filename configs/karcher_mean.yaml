@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Weighted Karcher mean of rotations without log/exp (Kovalsky et al. 2014, §6.3, eq. 22): k chains of
 # n_links segments, R^j -> R, share their free end R; Σ_j w_j n Σ_i ||R^j_{i+1} - R^j_i||²_F is minimised
 # with σmin >= 1 on every inner matrix and on R. n_links = 1 gives the chordal mean (scipy's

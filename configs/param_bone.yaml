@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Volumetric parameterisation onto a cube (§6.1, Table 1) of pymeshlab's bone sample, as benchmarks/table1.py
 # runs it ("bone": edge_length_fac 0.05, 40 area-balancing steps, k = 60; k = 20 and 40 did not get through phase-I). See param_sphere.yaml for what is
 # computed and certified. Long: minutes on 2 cores (see benchmarks/table1.py).

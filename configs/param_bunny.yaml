@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Volumetric parameterisation onto a cube (§6.1, Table 1) of the Stanford bunny (pymeshlab sample, 56k
 # triangles), as benchmarks/table1.py runs it ("bunny-s": the surface decimated to 8,000 triangles, fTetWild at
 # edge_length_fac 0.1 with a tight envelope and coarsening: ~4.6k tets after the cube layout; k = 40). See

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Volumetric parameterisation onto a cube (Kovalsky et al. 2014, §6.1, Figure 3, Table 1): a closed genus-0
 # surface is tetrahedralised (fTetWild, cached), its boundary laid out on the faces of [-1/2, 1/2]³, and
 #   f_init: the closest bcd(k) map to the starting map (phase-I by local repair, then re-anchoring), then

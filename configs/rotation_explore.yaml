@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # The Figure 11 exploration grid (Kovalsky et al. 2014, §6.3): cell (r, c) of a rows x cols grid is the
 # weighted Karcher mean (eq. 22) of four corner rotations with bilinear weights
 #   w = [(1-u)(1-v), u(1-v), (1-u)v, uv],  u = c/(cols-1), v = r/(rows-1),

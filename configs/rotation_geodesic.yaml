@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # Discrete geodesics on SO(3) (Kovalsky et al. 2014, §6.3, eq. 21): minimise n Σ ||R_{i+1} - R_i||²_F
 # over the inner matrices R_1..R_{n-1} with σmin(R_i) >= 1, R_0 = from, R_n = to. No log or exp is used;
 # the minimiser is SLERP at t = i/n, which this run checks against scipy's Slerp.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=run.schema.json
 # 2D extremal quasiconformal map: the unit square (9 x 9 vertices, 128 triangles) with its 4 corners
 # moved at random (sigma 0.15 per coordinate); nothing else constrained. Finer: --set mesh.counts=[33,33]
 app: quasiconformal

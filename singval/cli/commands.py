@@ -137,6 +137,9 @@ def _register_batch_commands() -> None:
     from singval.cli.batch_commands import register  # batch, compare, report
 
     register(app)
+    from singval.cli.package_commands import register as register_package  # schema, examples
+
+    register_package(app)
 
 
 _register_batch_commands()

@@ -454,6 +454,11 @@ class RotationSpec(_Strict):
             raise ValueError(f"a bare list is not a rotation (which form?); write {_FORMS_HELP}")  # noqa: TRY004
         return v
 
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema: Any, handler: Any) -> dict[str, Any]:
+        # the JSON Schema also accepts the bare word ``identity`` (``_shorthands`` above)
+        return {"anyOf": [{"const": "identity", "type": "string"}, handler(core_schema)]}
+
     @field_validator("axis_angle")
     @classmethod
     def _axis(cls, v: list[float] | None) -> list[float] | None:
