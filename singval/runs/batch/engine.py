@@ -21,8 +21,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from singval.progressbar import progress_enabled
 from singval.runs.batch.executors import INTERRUPTED, Task
 from singval.runs.batch.plan import RunSpec, _canonical
+from singval.runs.batch.progress import NotebookBatchProgress
 from singval.runs.batch.store import COLUMNS, FAILED, ResultStore
 
 __all__ = ["BatchSummary", "plan_status", "row_for", "run_batch"]
@@ -149,6 +151,7 @@ def run_batch(
     retry_failed : bool
         Run again the runs recorded as crashed / error / timeout.
     progress : BatchProgress, optional
+        Default: a ``tqdm`` bar in Jupyter (:class:`~singval.runs.batch.progress.NotebookBatchProgress`), else none.
     argv : list of str, optional
         The command line, recorded with the batch.
 
@@ -179,6 +182,8 @@ def run_batch(
         folder = out_dir / s.folder
         tasks.append(Task(key=s.key, spec=s.to_json(), out=str(folder), force=folder.exists(),
                           log_path=str(out_dir / "_logs" / f"{s.folder}.log")))
+    if progress is None and progress_enabled():  # in Jupyter: a tqdm bar instead of nothing
+        progress = NotebookBatchProgress()
     if progress is not None:
         progress.start(len(tasks), summary.skipped, executor.describe() if hasattr(executor, "describe") else "")
     recorded: set[str] = set()

@@ -18,7 +18,9 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-__all__ = ["BatchProgress", "format_done"]
+from singval.progressbar import ProgressBar
+
+__all__ = ["BatchProgress", "NotebookBatchProgress", "format_done"]
 
 _STYLE = {"certified": "green", "bound_violated": "yellow", "infeasible": "yellow", "solver_error": "red",
           "invalid": "red", "crashed": "bold red", "error": "bold red", "timeout": "red"}
@@ -107,3 +109,26 @@ class BatchProgress:
         if self.progress is not None:
             self.progress.stop()
             self.progress = None
+
+
+class NotebookBatchProgress:
+    """The callbacks of :class:`BatchProgress` as a ``tqdm.auto`` bar (what :func:`run_batch` uses in Jupyter)."""
+
+    def __init__(self) -> None:
+        self.bar = ProgressBar(None, "batch", progress=True, unit="run")
+        self.done = self.failed = 0
+
+    def start(self, total: int, skipped: int, executor: str) -> None:
+        self.bar.close()
+        self.bar = ProgressBar(total, f"batch ({skipped} already done)", progress=True, unit="run")
+
+    def started(self, label: str) -> None:
+        """Nothing to draw until a run ends."""
+
+    def finished(self, label: str, row: dict, failed: bool) -> None:
+        self.failed += int(failed)
+        self.done += int(not failed)
+        self.bar.update(1, last=f"{label}: {row.get('status')}", done=self.done, failed=self.failed)
+
+    def close(self) -> None:
+        self.bar.close()
