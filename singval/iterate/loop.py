@@ -331,10 +331,12 @@ def solve(
         Also stop when ``max_j ||A_j^(n) - A_j^(n-1)||_F <= step_tol`` (Algorithm 2's test).
     phase1 : {"auto", "always", "never"}
         ``"auto"``: run phase-I when the first solve is infeasible.
-    phase1_max_iters, phase1_tol : int, float
-        Phase-I limits: it succeeds when the slacks' sum is at most ``phase1_tol``
+    phase1_max_iters : int
+        Most phase-I solves.
+    phase1_tol : float, optional
+        Phase-I succeeds when the slacks' sum is at most ``phase1_tol``
         (default: ``tol`` times the number of slack entries).
-    tolerance : {"low", "default", "high"}
+    tolerance : {"default", "low", "high"}
         Solver tolerance preset (:mod:`singval.solvers.presets`).
     solver_options : dict, optional
         Extra solver options (override the preset).
