@@ -6,6 +6,7 @@ from importlib import metadata
 
 from singval.iterate.rewrite import Rewriter
 from singval.solvers.admm.extract import extract
+from singval.solvers.admm.phase1 import AdmmPhase1
 from singval.solvers.admm.solver import AdmmOptions, AdmmSolver
 from singval.solvers.base import Backend, Session, StepInfo
 
@@ -15,36 +16,58 @@ NAME = "SINGVAL_ADMM"
 _OPTION_NAMES = set(AdmmOptions.__dataclass_fields__)
 
 
-class AdmmSession(Session):
-    """ADMM state kept across re-anchoring iterations; phase-I goes to a conic solver.
+#: below this many elements phase-I goes to Clarabel when ``phase1_solver="auto"`` (docs/architecture.md
+#: decision 17: measured crossover)
+PHASE1_ADMM_MIN_ELEMENTS = 0
+_SESSION_OPTIONS = {"phase1_solver", "phase1_admm_iters"}
 
-    Phase-I (slacks on the σmin LMIs) is not in the ADMM's structure; it is solved
-    through CVXPY with ``phase1_solver`` (Clarabel by default), and the ADMM restarts
-    from the repaired map.
+
+class AdmmSession(Session):
+    """ADMM state kept across re-anchoring iterations, for the main problem and for phase-I.
+
+    Phase-I (slacks on the σmin LMIs) runs in the ADMM too (:mod:`.phase1`) when ``phase1_solver`` is
+    ``"auto"`` (the default; Clarabel for eqc and below :data:`PHASE1_ADMM_MIN_ELEMENTS` elements) or
+    ``"SINGVAL_ADMM"``; any other name sends phase-I through CVXPY to that conic solver.
     """
 
     def __init__(self, rewriter: Rewriter, options: dict, *, verbose: bool = False) -> None:
         opts = dict(options)
-        self.phase1_solver = str(opts.pop("phase1_solver", "CLARABEL")).upper()
+        self.phase1_solver = str(opts.pop("phase1_solver", "auto")).upper()
+        self.phase1_admm_iters = int(opts.pop("phase1_admm_iters", 3000))
         unknown = set(opts) - _OPTION_NAMES
         if unknown:
             from singval.errors import SolverError
 
             raise SolverError(f"Unknown SINGVAL_ADMM option(s) {sorted(unknown)}; known: "
-                              f"{sorted(_OPTION_NAMES | {'phase1_solver'})}.", solver=NAME)
+                              f"{sorted(_OPTION_NAMES | _SESSION_OPTIONS)}.", solver=NAME)
         self.rewriter = rewriter
         self.structure = extract(rewriter.problem)
-        self.admm = AdmmSolver(self.structure, AdmmOptions(**opts))
+        self.options = AdmmOptions(**opts)
+        self.admm = AdmmSolver(self.structure, self.options)
         self.verbose = verbose
         self._fallback = None
+        self._phase1: AdmmPhase1 | None = None
+
+    def _phase1_in_admm(self) -> bool:
+        if self.phase1_solver == NAME:
+            return self.structure.bound.kind != "eqc"
+        return (self.phase1_solver == "AUTO" and self.structure.bound.kind != "eqc"
+                and self.admm.m >= PHASE1_ADMM_MIN_ELEMENTS)
 
     def solve(self, phase1: bool = False) -> StepInfo:
+        if phase1 and self._phase1_in_admm():
+            if self._phase1 is None:
+                self._phase1 = AdmmPhase1(self.structure, self.options, max_iters=self.phase1_admm_iters)
+            stats = self._phase1.solve()
+            return StepInfo(status=stats["status"], objective=stats["objective"], solve_time=stats["time"],
+                            solver_time=stats["time"], iterations=stats["iterations"],
+                            extra={k: stats[k] for k in ("primal_residual", "dual_residual", "rho", "violating")})
         if phase1:
             if self._fallback is None:
                 from singval.solvers.presets import preset_options
                 from singval.solvers.registry import get_backend
 
-                backend = get_backend(self.phase1_solver)
+                backend = get_backend("CLARABEL" if self.phase1_solver in ("AUTO", NAME) else self.phase1_solver)
                 self._fallback = backend.session(self.rewriter, preset_options(backend.name, "default"),
                                                  verbose=self.verbose)
             return self._fallback.solve(phase1=True)

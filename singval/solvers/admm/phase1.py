@@ -1,0 +1,298 @@
+"""Phase-I inside SINGVAL_ADMM: minimise the total σmin slack with the ADMM's own splitting.
+
+Problem (one re-anchoring iteration; anchors ``R_j`` fixed)::
+
+    min_{x, θ, ξ}  Σ_j ξ_j
+    s.t.  x_F = values, σmax(A_j) <= t1_j(θ), λmin(sym(R_jᵀ A_j)) >= t2_j(θ) - ξ_j, ξ_j >= 0
+          [Σ_j |t_j| ||A_j||² <= B]
+
+— the problem :class:`singval.iterate.rewrite.Rewriter` builds for a conic solver with ``phase1=True``.
+The splitting is the main ADMM's (:mod:`.solver`): ``A = D x`` copied into ``Z1`` (σmax epigraph),
+``Z2`` (anchored σmin piece) and, with a budget, ``Z3``; the slack ``ξ_j`` belongs to the ``Z2`` block
+only, so its z-update is the proximal map of ``c_j ξ_j`` (``c_j = 1 / (ρ w_j)``, the volume-weighted
+norm) over ``{(Z, T, ξ) : λmin(sym(Rᵀ Z)) >= T - ξ, ξ >= 0}``, in closed form
+(:func:`prox_slack_min`). With no energy the x-update is a solve with ``ρ n_c DᵀWD``.
+
+The reported objective is the slack of the map itself, ``Σ_j max(0, t2_j* - λmin(sym(R_jᵀ A_j)))``
+with the best scalars for ``A`` (bcd: ``t2 = σmax/k``), at the main ADMM's working bound, so "zero"
+means the next main solve starts feasible. Inside, the bound is tightened by ``margin`` more, and the
+solve stops as soon as the map's own slack is zero.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from singval.solvers.admm import kernels
+from singval.solvers.admm.extract import StructuredProblem
+from singval.solvers.admm.projections import (
+    _hypograph_of_min,
+    is_positive_definite,
+    project_ball,
+    project_sigma_max_epigraph,
+)
+from singval.solvers.admm.solver import AdmmOptions, AdmmSolver, _Factor
+
+Array = NDArray[np.float64]
+
+__all__ = ["AdmmPhase1", "PHASE1_MARGIN", "map_slack", "prox_slack_min"]
+
+#: relative tightening of the bound inside phase-I (on top of the main ADMM's margin): the map's own
+#: slack is zero once the ADMM's primal residual is below this fraction of the bound
+PHASE1_MARGIN = 1e-3
+
+
+def _water_level(lam: Array, c: Array) -> Array:
+    """``u`` with ``Σ_i max(u - λ_i, 0) = c`` (λ (m, d) ascending, c (m,) >= 0)."""
+    m, d = lam.shape
+    csum = np.cumsum(lam, axis=1)
+    j = np.arange(1, d + 1)
+    cand = (c[:, None] + csum) / j  # the level if the j smallest are raised
+    nxt = np.concatenate([lam[:, 1:], np.full((m, 1), np.inf)], axis=1)
+    valid = (cand >= lam) & (cand <= nxt)
+    first = np.argmax(valid, axis=1)
+    return cand[np.arange(m), first]
+
+
+def prox_slack_min(Y: Array, tau: Array, R: Array, c: Array, *,
+                   fixed_s: bool = False) -> tuple[Array, Array, Array]:
+    """Prox of ``c ξ`` over ``{(Z, T, ξ) : λmin(sym(Rᵀ Z)) >= T - ξ, ξ >= 0}``, per element.
+
+    Minimises ``c_j ξ_j + ½ ||Z_j - Y_j||² + ½ (T_j - τ_j)²`` (with ``fixed_s``: ``T_j = τ_j`` is a
+    bound, not a variable). Derivation: in the eigenbasis ``P`` of ``S = sym(Rᵀ Y)`` (eigenvalues λ)
+    the optimal ``Z`` is ``R (P diag(max(λ, u)) Pᵀ + skew(Rᵀ Y))`` for the level ``u = T - ξ``; for a
+    given ``u``, ``T = max(u, τ - c)``. The level minimises ``½ Σ_i (u - λ_i)_+² + g(u)`` with
+    ``g'(u) = max(-c, u - τ)``: if ``Σ_i (τ - c - λ_i)_+ >= c`` the level solves
+    ``Σ_i (u - λ_i)_+ = c`` and ``ξ = τ - c - u > 0``; otherwise ``ξ = 0`` and ``(Z, T)`` is the plain
+    projection onto ``λmin >= T``. With ``fixed_s`` the threshold is ``Σ_i (τ - λ_i)_+ >= c`` and
+    ``ξ = τ - u``.
+
+    Parameters
+    ----------
+    Y : ndarray, shape (m, d, d)
+    tau : ndarray, shape (m,)
+    R : ndarray, shape (m, d, d)
+        Rotations (the anchors).
+    c : ndarray, shape (m,)
+        Weight of each slack (>= 0).
+    fixed_s : bool
+
+    Returns
+    -------
+    Z : ndarray, shape (m, d, d)
+    T : ndarray, shape (m,)
+    xi : ndarray, shape (m,)
+    """
+    d = Y.shape[-1]
+    B = np.swapaxes(R, 1, 2) @ Y
+    S = 0.5 * (B + np.swapaxes(B, 1, 2))
+    ok = is_positive_definite(S - tau[:, None, None] * np.eye(d))
+    Z = Y.copy()
+    T = tau.copy()
+    xi = np.zeros(len(Y))
+    idx = np.flatnonzero(~ok)
+    if idx.size == 0:
+        return Z, T, xi
+    lam, P = np.linalg.eigh(S[idx])
+    ti, ci = tau[idx], c[idx]
+    top = ti if fixed_s else ti - ci  # the level above which no slack is paid
+    slacked = np.sum(np.maximum(top[:, None] - lam, 0.0), axis=1) >= ci
+    u = np.empty(idx.size)
+    t_new = ti.copy()
+    if slacked.any():
+        u[slacked] = _water_level(lam[slacked], ci[slacked])
+        if not fixed_s:
+            t_new[slacked] = top[slacked]
+    plain = ~slacked
+    if plain.any():
+        if fixed_s:
+            u[plain] = ti[plain]
+        else:
+            _, u[plain] = _hypograph_of_min(lam[plain], ti[plain])
+            t_new[plain] = u[plain]
+    xi[idx] = np.maximum(t_new - u, 0.0)
+    lam_new = np.maximum(lam, u[:, None])
+    K = 0.5 * (B[idx] - np.swapaxes(B[idx], 1, 2))
+    Z[idx] = R[idx] @ (P @ (lam_new[:, :, None] * np.swapaxes(P, 1, 2)) + K)
+    T[idx] = t_new
+    return Z, T, xi
+
+
+def map_slack(A: Array, R: Array, kind: str, k: float, t2_fixed: float | None = None) -> Array:
+    """The least σmin slack of differentials ``A`` (m, d, d) under anchors ``R``, per element (m,).
+
+    ``max(0, t2* - λmin(sym(Rᵀ A)))`` with the best scalars for ``A``: bcd ``t2 = σmax/k``; bsi the
+    global scale ``s = max σmax / k``, ``t2 = s/k``; bi the constant ``t2_fixed``.
+    """
+    B = np.swapaxes(R, 1, 2) @ A
+    lam_min = np.linalg.eigvalsh(0.5 * (B + np.swapaxes(B, 1, 2)))[:, 0]
+    if kind == "bi":
+        t2 = np.full(len(A), float(t2_fixed if t2_fixed is not None else 1.0 / k))
+    else:
+        smax = np.linalg.svd(A, compute_uv=False)[:, 0]
+        t2 = smax / k if kind == "bcd" else np.full(len(A), smax.max() / k**2)
+    return np.maximum(t2 - lam_min, 0.0)
+
+
+class AdmmPhase1(AdmmSolver):
+    """Phase-I ADMM on the structure of the main problem (energies dropped, slacks added).
+
+    Keeps its own copies, duals and ρ across phase-I iterations (re-anchorings), like the main solver.
+    """
+
+    def __init__(self, problem: StructuredProblem, options: AdmmOptions | None = None,
+                 max_iters: int = 3000) -> None:
+        super().__init__(problem, options)
+        if self.kind == "eqc":
+            raise ValueError("eqc needs no phase-I (tau is free)")
+        self.max_iters = max_iters
+        # no energy: ρ sets only the weight of the slacks against the copies; c_j = 1/(ρ w_j) ~ 1
+        self.rho = float(self.opt.rho) if self.opt.rho is not None else 1.0 / float(np.median(self.w))
+        if not self.fixed_cols.size:
+            # translations do not change A: pin the first vertex (L alone is singular)
+            self.fixed_cols = np.arange(self.d)
+            self._fixed_parts = []
+            self.free = np.arange(self.d, self.N)
+        self.last_slack: Array | None = None
+
+    def _factorize(self) -> None:
+        M = (self.rho * self.n_c * self.L).tocsr()
+        self.M = M
+        self.factor = _Factor(M, self.free, self.d)
+        self._factor_rho = self.rho
+
+    def _pinned_values(self, x: Array) -> Array:
+        return self._fixed_values() if self._fixed_parts else x[self.fixed_cols].copy()
+
+    def _slack_of(self, A: Array, R: Array, k: float) -> Array:
+        t2_fixed = (1.0 + self.opt.margin) ** 2 / k if self.kind == "bi" else None
+        return map_slack(A, R, self.kind, k, t2_fixed)
+
+    def _project(self, A1, A2, s1, s2, R, c, use_kernels):
+        fixed = self.kind == "bi"
+        if use_kernels:
+            Z1, T1 = kernels.project_sigma_max_epigraph3(A1 + self.U1, s1 + self.u1, fixed)
+        else:
+            Z1, T1 = project_sigma_max_epigraph(A1 + self.U1, s1 + self.u1, fixed_t=fixed)
+        Z2, T2, xi = prox_slack_min(A2 + self.U2, s2 + self.u2, R, c, fixed_s=fixed)
+        return Z1, T1, Z2, T2, xi
+
+    def solve(self) -> dict:  # noqa: C901 - one ADMM loop, kept in one place like the main solver's
+        """Run phase-I ADMM for the current anchors; write ``x``; return stats (objective: total slack)."""
+        t0 = time.perf_counter()
+        opt = self.opt
+        k_user = self.p.bound.k_value()
+        k_work = k_user * (1.0 - opt.margin)  # the main ADMM's bound
+        self.k = k_work * (1.0 - PHASE1_MARGIN)
+        xv = self.p.x.value
+        xv = self.fmap.V.ravel() if xv is None else np.asarray(xv, dtype=float)
+        if self.x is None or not np.array_equal(xv, self.x):
+            self._start(xv)
+        fixed_vals = self._pinned_values(self.x)
+        R = np.asarray(self.fmap.anchor.value, dtype=float)
+        x = self.x
+        x[self.fixed_cols] = fixed_vals
+        free = self.free
+        m, d, alpha = self.m, self.d, opt.alpha
+        budget = self.p.budgets[0][1] if self.p.budgets else None
+        use_kernels = kernels.AVAILABLE and d == 3 and opt.numba
+        fixed_bounds = self.kind == "bi"
+        status = "optimal_inaccurate"
+        r_pri = r_dual = np.inf
+        slack_total = np.inf
+        it = 0
+        A = (self.D @ x).reshape(m, d, d)
+        slack = self._slack_of(A, R, k_work)
+        if not slack.any():
+            self.last_slack = slack
+            return self._stats(x, slack, "optimal", 0, t0, 0.0, 0.0)
+        Mfc_x = None
+        for it in range(1, self.max_iters + 1):
+            if self._factor_rho != self.rho or Mfc_x is None:
+                if self._factor_rho != self.rho:
+                    self._factorize()
+                Mfc_x = self.M[free][:, self.fixed_cols] @ fixed_vals
+            V = (self.Z1 - self.U1) + (self.Z2 - self.U2)
+            if self.Z3 is not None:
+                V = V + (self.Z3 - self.U3)
+            rhs = self.rho * (self.D.T @ (self.w9 * V.ravel()))
+            x[free] = self.factor.solve(rhs[free] - Mfc_x)
+            A = (self.D @ x).reshape(m, d, d)
+            if not fixed_bounds:
+                self.theta = self._theta_update(self.T1 - self.u1, self.T2 - self.u2)
+            t1, t2 = self._scalars(self.theta)
+            A1 = alpha * A + (1 - alpha) * self.Z1
+            A2 = alpha * A + (1 - alpha) * self.Z2
+            s1 = alpha * t1 + (1 - alpha) * self.T1
+            s2 = alpha * t2 + (1 - alpha) * self.T2
+            Z1_old, Z2_old = self.Z1, self.Z2
+            c = 1.0 / (self.rho * self.w)
+            self.Z1, self.T1, self.Z2, self.T2, _ = self._project(A1, A2, s1, s2, R, c, use_kernels)
+            if fixed_bounds:
+                self.T1, self.T2 = t1.copy(), t2.copy()
+            self.U1 += A1 - self.Z1
+            self.U2 += A2 - self.Z2
+            self.u1 += s1 - self.T1
+            self.u2 += s2 - self.T2
+            Z3_old = self.Z3
+            if self.Z3 is not None:
+                A3 = alpha * A + (1 - alpha) * self.Z3
+                self.Z3 = project_ball(A3 + self.U3, self.w, budget)
+                self.U3 += A3 - self.Z3
+            if it % opt.check_every and it < self.max_iters:
+                continue
+            slack = self._slack_of(A, R, k_work)
+            slack_total = float(slack.sum())
+            if slack_total == 0.0 and np.all(np.linalg.det(A) > 0):
+                status = "optimal"  # the map itself is feasible: that is all phase-I is for
+                break
+            dZ = (self.Z1 - Z1_old) + (self.Z2 - Z2_old)
+            Usum = self.U1 + self.U2
+            res = np.maximum(np.sqrt(np.sum((A - self.Z1) ** 2, axis=(1, 2))),
+                             np.sqrt(np.sum((A - self.Z2) ** 2, axis=(1, 2))))
+            res = np.maximum(res, np.maximum(np.abs(t1 - self.T1), np.abs(t2 - self.T2)))
+            if self.Z3 is not None:
+                res = np.maximum(res, np.sqrt(np.sum((A - self.Z3) ** 2, axis=(1, 2))))
+                dZ = dZ + (self.Z3 - Z3_old)
+                Usum = Usum + self.U3
+            scale = max(1.0, float(np.sqrt(np.max(np.sum(A * A, axis=(1, 2))))))
+            r_pri = float(res.max())
+            r_dual, dual_scale = self._dual_residual(x, np.zeros(self.N), dZ, Usum)
+            if it >= opt.min_iters and r_pri <= opt.eps_abs + opt.eps_rel * scale \
+                    and r_dual <= opt.eps_dual * dual_scale:
+                status = "optimal"
+                break
+            if self.adapt and it % self.adapt == 0:
+                self._balance(r_pri / scale, r_dual / dual_scale)
+        self.last_slack = slack
+        return self._stats(x, slack, status, it, t0, r_pri, r_dual)
+
+    def _balance(self, rel_p: float, rel_d: float) -> None:
+        """Residual balancing of ρ (the duals are rescaled; the factor is rebuilt on the next iteration)."""
+        factor = 0.0
+        if rel_p > self.opt.adapt_ratio * rel_d:
+            factor = 2.0
+        elif rel_d > self.opt.adapt_ratio * rel_p:
+            factor = 0.5
+        if factor:
+            self.rho *= factor
+            for U in (self.U1, self.U2, self.U3):
+                if U is not None:
+                    U /= factor
+            self.u1 /= factor
+            self.u2 /= factor
+
+    def _stats(self, x: Array, slack: Array, status: str, it: int, t0: float, r_pri: float,
+               r_dual: float) -> dict:
+        self.total_iterations += it
+        self.x = x
+        self.p.x.value = x.copy()
+        bound = self.p.bound
+        if bound.scale is not None and self.theta is not None:
+            bound.scale.value = float(self.theta)
+        return {"status": status, "objective": float(slack.sum()), "iterations": it,
+                "time": time.perf_counter() - t0, "primal_residual": r_pri, "dual_residual": r_dual,
+                "rho": self.rho, "violating": int(np.count_nonzero(slack))}
