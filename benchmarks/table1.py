@@ -65,20 +65,34 @@ NOTES = HERE / "table1_notes.md"
 
 PAPER_MINUTES_40K = 28.0  # Max Planck, 40k tets, 3-4 iterations, MATLAB + YALMIP + MOSEK (one 3.5 GHz core)
 
-COLUMNS = ["model", "solver", "status", "n_vertices", "n_tets", "k", "f_harmonic", "f_init", "f_our", "decrease_pct",
+COLUMNS = ["model", "solver", "phase1_solver", "status", "n_vertices", "n_tets", "k", "f_harmonic", "f_init", "f_our",
+           "decrease_pct",
            "iterations", "init_iterations", "phase1_solves", "phase1_region_tets", "max_distortion", "flips",
            "fraction_at_k", "time_total_s", "time_prepare_s", "time_phase1_s", "time_init_compile_s",
-           "time_init_solve_s", "time_our_compile_s", "time_our_solve_s", "error"]
+           "time_init_solve_s", "time_our_compile_s", "time_our_solve_s", "load_start", "load_end", "error"]
 
 
-def run(name: str, solver: str, log: logging.Logger) -> tuple[dict, list[dict]]:
-    args = dict(MODELS[name])
-    t0 = time.perf_counter()
-    row = {"model": name, "solver": solver, "k": args["k"]}
+def load() -> str:
+    """The 1-minute load average (the machine is shared: every figure is reported with it)."""
     try:
-        res = parameterize(solver=solver, name=name, **args)
+        return Path("/proc/loadavg").read_text().split()[0]
+    except OSError:
+        return ""
+
+
+def run(name: str, solver: str, log: logging.Logger, phase1_solver: str | None = None,
+        k: float | None = None) -> tuple[dict, list[dict]]:
+    args = dict(MODELS[name])
+    if k is not None:
+        args["k"] = k
+    t0 = time.perf_counter()
+    p1 = (phase1_solver or ("SINGVAL_ADMM" if solver == "SINGVAL_ADMM" else "CLARABEL")).upper()
+    row = {"model": name, "solver": solver, "phase1_solver": p1, "k": args["k"], "load_start": load()}
+    try:
+        res = parameterize(solver=solver, name=name, phase1_solver=p1, **args)
     except SingvalError as exc:
-        row.update(status=type(exc).__name__, error=str(exc)[:300], time_total_s=time.perf_counter() - t0)
+        row.update(status=type(exc).__name__, error=str(exc)[:300], time_total_s=time.perf_counter() - t0,
+                   load_end=load())
         log.warning("%s / %s failed: %s", name, solver, exc)
         return row, []
     e = res.extra
@@ -93,7 +107,7 @@ def run(name: str, solver: str, log: logging.Logger) -> tuple[dict, list[dict]]:
         time_init_compile_s=tm.get("init", {}).get("compile", 0.0) + tm.get("init", {}).get("rewrite", 0.0),
         time_init_solve_s=tm.get("init", {}).get("solve", 0.0),
         time_our_compile_s=tm.get("dirichlet", {}).get("compile", 0.0) + tm.get("dirichlet", {}).get("rewrite", 0.0),
-        time_our_solve_s=tm.get("dirichlet", {}).get("solve", 0.0), error="")
+        time_our_solve_s=tm.get("dirichlet", {}).get("solve", 0.0), load_end=load(), error="")
     its = []
     for r in res.iterations:
         if "compile_time" in r:
@@ -125,24 +139,29 @@ def markdown(rows: list[dict], wall: float, argv: list[str]) -> str:
              "f_init: closest bcd(k) map to the starting map (phase-I by local repair, then re-anchoring on "
              "Σ|t_j| ||A_j - A_j^start||²); f_our: Dirichlet energy under the same bcd(k) and boundary constraints, "
              "from f_init. Max distortion and flips are certified by SVD of the final positions.", "",
-             "| model | solver | #verts | #tets | k | f_init | f_our | decrease | #iter | max σmax/σmin | flips | "
-             "status | time (s) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| model | solver | phase-I | #verts | #tets | k | f_init | f_our | decrease | #iter | max σmax/σmin | "
+             "flips | status | time (s) | load |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        p1 = r.get("phase1_solver") or "CLARABEL"
+        ld = f"{r.get('load_start') or ''}–{r.get('load_end') or ''}"
         if r.get("error"):
-            lines.append(f"| {r['model']} | {r['solver']} | | | {fmt(r['k'], 1)} | | | | | | | {r['status']} | "
-                         f"{fmt(r.get('time_total_s'), 0)} |")
+            lines.append(f"| {r['model']} | {r['solver']} | {p1} | | | {fmt(r['k'], 1)} | | | | | | | {r['status']} | "
+                         f"{fmt(r.get('time_total_s'), 0)} | {ld} |")
             continue
-        lines.append(f"| {r['model']} | {r['solver']} | {r['n_vertices']} | {r['n_tets']} | {fmt(r['k'], 1)} | "
+        lines.append(f"| {r['model']} | {r['solver']} | {p1} | {r['n_vertices']} | {r['n_tets']} | {fmt(r['k'], 1)} | "
                      f"{fmt(r['f_init'])} | {fmt(r['f_our'])} | {fmt(r['decrease_pct'], 1)} % | {r['iterations']} | "
-                     f"{fmt(r['max_distortion'], 6)} | {r['flips']} | {r['status']} | {fmt(r['time_total_s'], 0)} |")
+                     f"{fmt(r['max_distortion'], 6)} | {r['flips']} | {r['status']} | {fmt(r['time_total_s'], 0)} | "
+                     f"{ld} |")
     lines += ["", "## Where the time went (seconds)", "",
-              "| model | solver | prepare (tets, sphere, cube layout) | phase-I | f_init compile | f_init solve | "
-              "f_our compile | f_our solve | f_our solve per iteration |", "|---|---|---|---|---|---|---|---|---|"]
+              "| model | solver | phase-I solver | k | prepare (tets, sphere, cube layout) | phase-I | "
+              "f_init compile | f_init solve | f_our compile | f_our solve | f_our solve per iteration |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.get("error"):
             continue
         per = r["time_our_solve_s"] / max(r["iterations"], 1)
-        lines.append(f"| {r['model']} | {r['solver']} | {fmt(r['time_prepare_s'], 1)} | {fmt(r['time_phase1_s'], 1)} | "
+        lines.append(f"| {r['model']} | {r['solver']} | {r.get('phase1_solver') or 'CLARABEL'} | {fmt(r['k'], 1)} | "
+                     f"{fmt(r['time_prepare_s'], 1)} | {fmt(r['time_phase1_s'], 1)} | "
                      f"{fmt(r['time_init_compile_s'], 1)} | {fmt(r['time_init_solve_s'], 1)} | "
                      f"{fmt(r['time_our_compile_s'], 1)} | {fmt(r['time_our_solve_s'], 1)} | {fmt(per, 1)} |")
     big = [r for r in rows if not r.get("error") and r["n_tets"] >= 40000]
@@ -168,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="the small ball only")
     ap.add_argument("--out", default=str(HERE / "results" / "table1"))
     ap.add_argument("--append", action="store_true", help="keep the other models' rows of an earlier run in --out")
+    ap.add_argument("--phase1-solver", default=None,
+                    help="solver of the regional phase-I (default: SINGVAL_ADMM after SINGVAL_ADMM, else CLARABEL)")
+    ap.add_argument("--k", type=float, default=None, help="override every model's k")
     ns = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     logging.getLogger("singval.admm").setLevel(logging.WARNING)
@@ -183,9 +205,15 @@ def main(argv: list[str] | None = None) -> int:
     its = read_rows(out.parent / (out.name + "_iterations.csv"), missing_ok=True) if ns.append else []
     for m in models:
         for s in [x.strip().upper() for x in ns.solvers.split(",") if x.strip()]:
-            row, it = run(m, s, log)
-            rows = [r for r in rows if (r["model"], r["solver"]) != (m, s)] + [row]
-            its = [r for r in its if (r["model"], r["solver"]) != (m, s)] + it
+            row, it = run(m, s, log, ns.phase1_solver, ns.k)
+            key = (m, s, row["phase1_solver"], str(row["k"]))
+
+            def same(r, key=key):
+                return (r["model"], r["solver"], r.get("phase1_solver") or "CLARABEL", str(r.get("k"))) == key
+
+            rows = [r for r in rows if not same(r)] + [row]
+            its = [r for r in its if not same(r)] + [dict(r, phase1_solver=row["phase1_solver"], k=row["k"])
+                                                     for r in it]
             _write(out, rows, its, time.perf_counter() - t0, argv)  # after every model: a kill loses one row
     print(out.with_suffix(".md").read_text())
     return 0

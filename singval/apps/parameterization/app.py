@@ -108,6 +108,13 @@ def _loop(fmap: SimplicialMap, objective: cp.Expression, cons: list, *, stage: s
     return res
 
 
+def _phase1_solver(phase1_solver: str | None, solver: str | None) -> str:
+    """The regional phase-I's solver: the one asked for, else SINGVAL_ADMM after SINGVAL_ADMM, else Clarabel."""
+    if phase1_solver:
+        return phase1_solver.upper()
+    return "SINGVAL_ADMM" if (solver or "").upper() == "SINGVAL_ADMM" else "CLARABEL"
+
+
 def feasible_start(fmap: SimplicialMap, k: float, fixed: tuple, *, log_rows: IterationLog, solver: str = "CLARABEL",
                    rings: int = 2, phase1_max_iters: int = 30, margin: float = 1e-3) -> dict:
     """Phase-I: move ``fmap`` to a map with ``σmax/σmin <= k (1 - margin)`` and no flips, by local repair.
@@ -125,7 +132,7 @@ def feasible_start(fmap: SimplicialMap, k: float, fixed: tuple, *, log_rows: Ite
         The boundary constraints.
     log_rows : IterationLog
     solver : str
-        Conic solver of the regional phase-I problems.
+        Solver of the regional phase-I problems (SINGVAL_ADMM runs its own phase-I, others through CVXPY).
     rings, phase1_max_iters, margin
         See :func:`~singval.apps.parameterization.repair.repair`.
 
@@ -168,7 +175,7 @@ def parameterize(
     max_iters: int = 20,
     init_max_iters: int = 20,
     phase1_max_iters: int = 30,
-    phase1_solver: str = "CLARABEL",
+    phase1_solver: str | None = None,
     tol: float | None = None,
     tolerance: str = "default",
     solver_options: dict | None = None,
@@ -199,8 +206,9 @@ def parameterize(
         ``"SINGVAL_ADMM"``, ``"SCS"``, ``"CLARABEL"``...; default by size (:func:`singval.solve`).
     max_iters, init_max_iters, phase1_max_iters : int
         Most re-anchoring iterations for ``f_our`` / ``f_init`` / each regional phase-I (:func:`feasible_start`).
-    phase1_solver : str
-        Conic solver of the regional phase-I problems (default Clarabel).
+    phase1_solver : str, optional
+        Solver of the regional phase-I problems: default SINGVAL_ADMM (its own phase-I) when ``solver`` is
+        SINGVAL_ADMM, else Clarabel.
     tol : float, optional
         Relative objective decrease that stops the loop (default: per solver).
     tolerance : {"low", "default", "high"}
@@ -260,7 +268,7 @@ def parameterize(
     fmap0 = SimplicialMap(V, T, U0=prep.U_harmonic)
     A_h = fmap0.differentials()
     try:
-        p1 = feasible_start(fmap0, k, (verts, axes, vals), log_rows=rows, solver=phase1_solver,
+        p1 = feasible_start(fmap0, k, (verts, axes, vals), log_rows=rows, solver=_phase1_solver(phase1_solver, solver),
                             phase1_max_iters=phase1_max_iters)
     except InfeasibleError as exc:
         raise InfeasibleError(
