@@ -184,7 +184,7 @@ def _atomic_savez(path: Path, **arrays: np.ndarray) -> None:
 
 
 def cached_tetrahedralize(V: np.ndarray, F: np.ndarray, edge_length_fac: float = 0.05,
-                          cache_dir: str | os.PathLike[str] | None = None,
+                          cache_dir: str | os.PathLike[str] | None = None, attempt: int = 0,
                           **options: Any) -> tuple[np.ndarray, np.ndarray]:
     """:func:`tetrahedralize` with an on-disk cache keyed by the input's content.
 
@@ -195,6 +195,9 @@ def cached_tetrahedralize(V: np.ndarray, F: np.ndarray, edge_length_fac: float =
     edge_length_fac : float, default 0.05
     cache_dir : path, optional
         Defaults to :func:`default_cache_dir`.
+    attempt : int
+        fTetWild is not deterministic: ``attempt > 0`` keys (and computes) another mesh of the same input
+        and options, so a caller can retry a mesh it rejected and still read every attempt from the cache.
     **options
         Further :func:`tetrahedralize` options (part of the cache key).
 
@@ -208,6 +211,8 @@ def cached_tetrahedralize(V: np.ndarray, F: np.ndarray, edge_length_fac: float =
     folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     params = {"edge_length_fac": float(edge_length_fac), **options}
     params.pop("num_threads", None)  # does not change the result's meaning
+    if attempt:
+        params["attempt"] = int(attempt)
     path = folder / f"{_cache_key(V, F, params)}.npz"
     if path.exists():
         try:

@@ -25,7 +25,7 @@ from singval.apps.parameterization.sources import (
     tet_mesh,
 )
 from singval.apps.parameterization.sphere import spherical_embedding
-from singval.errors import SingvalError
+from singval.errors import MeshError, SingvalError
 from singval.maps import SimplicialMap
 
 __all__ = ["Prepared", "initial_map", "prepare"]
@@ -119,6 +119,58 @@ def initial_map(fmap: SimplicialMap, cb: CubeBoundary, mode: str = "asap", asap_
     return U
 
 
+#: fTetWild meshes tried before giving up (fTetWild is not deterministic; each later attempt also shrinks
+#: the envelope or the edge length): (attempt key, epsilon factor, edge-length factor)
+TET_ATTEMPTS: tuple[tuple[int, float, float], ...] = ((0, 1.0, 1.0), (1, 1.0, 1.0), (2, 0.5, 1.0), (3, 0.5, 0.85))
+
+
+def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, balance_steps: int, *,
+                     cache: bool, cache_dir: str | None) -> tuple[tuple, dict[str, float]]:
+    """Tet mesh, normalisation, sphere and cube layout; another fTetWild mesh when one is rejected.
+
+    A mesh is rejected when its boundary is not genus 0 (fTetWild closed a near-contact into a tunnel) or
+    its cube layout has inverted triangles; the attempts of :data:`TET_ATTEMPTS` follow, and the first
+    error is raised (with what was tried) when all fail.
+    """
+    from singval.mesh import boundary_faces
+
+    errors: list[str] = []
+    first: MeshError | None = None
+    times: dict[str, float] = {}
+    for key, eps_fac, el_fac in TET_ATTEMPTS:
+        opts = dict(tetwild_options or {})
+        if eps_fac != 1.0:
+            opts["epsilon"] = float(opts.get("epsilon", 1e-3)) * eps_fac
+        t0 = time.perf_counter()
+        try:
+            V, T = tet_mesh(src, edge_length_fac * el_fac, cache=cache, cache_dir=cache_dir, tetwild_options=opts,
+                            attempt=key)
+            times["tetrahedralize"] = times.get("tetrahedralize", 0.0) + time.perf_counter() - t0
+            n_tets0, n_verts0 = len(T), len(V)
+            V, norm = normalise(V, T)
+            t1 = time.perf_counter()
+            F = boundary_faces(T)
+            Sb, sph = spherical_embedding(V, F, balance_steps=balance_steps)
+            S = np.zeros_like(V)
+            S[:] = Sb
+            S, P = _align(S, V, F)
+            V = V @ P.T  # rest shape in the principal frame: the cube is axis-aligned in it
+            times["sphere"] = time.perf_counter() - t1
+            t2 = time.perf_counter()
+            V, T, cb = build_cube_boundary(V, T, S)
+            times["cube_layout"] = time.perf_counter() - t2
+        except MeshError as exc:
+            times["tetrahedralize"] = times.get("tetrahedralize", 0.0) + time.perf_counter() - t0
+            first = first or exc
+            errors.append(f"attempt {key} (epsilon x{eps_fac:g}, edge length x{el_fac:g}): {exc}")
+            log.warning("%s: tet mesh rejected (%s); trying another", src.name, exc)
+            continue
+        return (V, T, S, cb, sph, n_tets0, n_verts0, len(errors) + 1, norm), times
+    assert first is not None
+    raise MeshError(f"{first} (every one of {len(errors)} fTetWild meshes was rejected: " + "; ".join(errors[1:])
+                    + ")") from first
+
+
 def prepare(source: str | Any, *, edge_length_fac: float = 0.05, max_faces: int | None = None,
             tetwild_options: dict | None = None, balance_steps: int = 0, init: str = "asap", cache: bool = True,
             cache_dir: str | None = None, name: str | None = None) -> Prepared:
@@ -152,28 +204,13 @@ def prepare(source: str | Any, *, edge_length_fac: float = 0.05, max_faces: int 
         Not closed / not connected / genus > 0 (naming the counts), tetrahedralisation failure,
         or a boundary too coarse for a cube layout.
     """
-    from singval.mesh import boundary_faces
-
     times: dict[str, float] = {}
-    t0 = time.perf_counter()
     src: SurfaceSource = load_source(source, name=name)
     src.info = check_genus0(src.V, src.F, f"{src.name} ({src.origin})")
     src = decimate(src, max_faces) if max_faces else src
-    V, T = tet_mesh(src, edge_length_fac, cache=cache, cache_dir=cache_dir, tetwild_options=tetwild_options)
-    times["tetrahedralize"] = time.perf_counter() - t0
-    n_tets0, n_verts0 = len(T), len(V)
-    V, norm = normalise(V, T)
-    t1 = time.perf_counter()
-    F = boundary_faces(T)
-    S = np.zeros_like(V)
-    Sb, sph = spherical_embedding(V, F, balance_steps=balance_steps)
-    S[:] = Sb
-    S, P = _align(S, V, F)
-    V = V @ P.T  # rest shape in the principal frame: the cube is axis-aligned in it
-    times["sphere"] = time.perf_counter() - t1
-    t2 = time.perf_counter()
-    V, T, cb = build_cube_boundary(V, T, S)
-    times["cube_layout"] = time.perf_counter() - t2
+    (V, T, S, cb, sph, n_tets0, n_verts0, attempts, norm), lt = _tets_and_layout(
+        src, edge_length_fac, tetwild_options, balance_steps, cache=cache, cache_dir=cache_dir)
+    times.update(lt)
     t3 = time.perf_counter()
     fmap = SimplicialMap(V, T)
     bv = np.flatnonzero(cb.mask)
@@ -191,7 +228,7 @@ def prepare(source: str | Any, *, edge_length_fac: float = 0.05, max_faces: int 
                          "cube [-1/2, 1/2]^3 (volume 1)",
         "scale": norm["scale"], "n_vertices_tetwild": n_verts0, "n_tets_tetwild": n_tets0,
         "n_vertices": len(V), "n_tets": len(T), "n_boundary_vertices": int(bv.size),
-        "sphere": sph, "boundary_layout": cb.stats,
+        "sphere": sph, "boundary_layout": cb.stats, "tet_attempts": attempts,
         "harmonic": {"flips": int(np.sum(det <= 0)), "energy": float(np.sum(fmap.volumes * np.sum(A * A, axis=(1, 2)))),
                      "median_distortion": float(np.median(np.minimum(dist, 1e12))), "p99_distortion": float(np.percentile(np.minimum(dist, 1e12), 99))},
         "prepare_times": times,

@@ -218,7 +218,7 @@ def decimate(src: SurfaceSource, max_faces: int) -> SurfaceSource:
 
 
 def tet_mesh(src: SurfaceSource, edge_length_fac: float, *, cache: bool = True,
-             cache_dir: str | os.PathLike | None = None, tetwild_options: dict | None = None
+             cache_dir: str | os.PathLike | None = None, tetwild_options: dict | None = None, attempt: int = 0
              ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Tetrahedralise a checked surface with fTetWild (cached by content) and check its boundary.
 
@@ -231,6 +231,8 @@ def tet_mesh(src: SurfaceSource, edge_length_fac: float, *, cache: bool = True,
     cache_dir : path, optional
     tetwild_options : dict, optional
         More ``pytetwild.tetrahedralize`` options (e.g. ``epsilon``, ``coarsen``); part of the cache key.
+    attempt : int
+        Another fTetWild run of the same input (cached under its own key; fTetWild is not deterministic).
 
     Returns
     -------
@@ -248,7 +250,8 @@ def tet_mesh(src: SurfaceSource, edge_length_fac: float, *, cache: bool = True,
     try:
         opts = dict(tetwild_options or {})
         if cache:
-            V, T = cached_tetrahedralize(src.V, src.F, edge_length_fac=edge_length_fac, cache_dir=cache_dir, **opts)
+            V, T = cached_tetrahedralize(src.V, src.F, edge_length_fac=edge_length_fac, cache_dir=cache_dir,
+                                         attempt=attempt, **opts)
         else:
             V, T = tetrahedralize(src.V, src.F, edge_length_fac=edge_length_fac, **opts)
     except MeshError as exc:
