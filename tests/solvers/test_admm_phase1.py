@@ -85,6 +85,8 @@ def twisted_bar(k, twist_deg):
 
 def phase1_run(solver, k, twist, **kw):
     fmap, prob = twisted_bar(k, twist)
+    if solver == "SINGVAL_ADMM":
+        kw["solver_options"] = {"phase1_solver": "SINGVAL_ADMM"}  # its own phase-I even on a small problem
     try:
         res = sv.solve(prob, solver=solver, phase1="always", max_iters=1, **kw)
     except InfeasibleError as exc:
@@ -129,3 +131,15 @@ def test_truly_infeasible_bcd_raises_with_the_slack_like_clarabel():
     # the ADMM's slack is that of its map (an upper bound of the convex optimum Clarabel reports per step);
     # both re-anchored phase-I runs end in the same range
     assert slacks["SINGVAL_ADMM"] == pytest.approx(slacks["CLARABEL"], rel=1e-2)
+
+
+def test_auto_phase1_sends_small_problems_to_clarabel():
+    """SINGVAL_ADMM's default phase-I rule: below PHASE1_ADMM_MIN_ELEMENTS tets, Clarabel (a CVXPY compile)."""
+    from singval.solvers.admm.backend import PHASE1_ADMM_MIN_ELEMENTS
+
+    fmap, prob = twisted_bar(1.6, 100.0)
+    assert len(fmap.T) < PHASE1_ADMM_MIN_ELEMENTS
+    res = sv.solve(prob, solver="SINGVAL_ADMM", phase1="always", max_iters=1)
+    p1 = [r for r in res.iterations if r.phase == "phase1"]
+    assert p1 and all(r.compile_time > 0.0 for r in p1)
+    assert bcd_distortion(fmap)[0] <= 1.6 * (1 + 1e-4)

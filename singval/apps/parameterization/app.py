@@ -108,15 +108,21 @@ def _loop(fmap: SimplicialMap, objective: cp.Expression, cons: list, *, stage: s
     return res
 
 
-def _phase1_solver(phase1_solver: str | None, solver: str | None) -> str:
-    """The regional phase-I's solver: the one asked for, else SINGVAL_ADMM after SINGVAL_ADMM, else Clarabel."""
+def _phase1_solver(phase1_solver: str | None, solver: str | None) -> tuple[str, dict | None]:
+    """The regional phase-I's solver and options.
+
+    SINGVAL_ADMM asked for: its own phase-I on every region. None: after SINGVAL_ADMM, SINGVAL_ADMM with its
+    ``"auto"`` rule (Clarabel for small regions), else Clarabel.
+    """
     if phase1_solver:
-        return phase1_solver.upper()
-    return "SINGVAL_ADMM" if (solver or "").upper() == "SINGVAL_ADMM" else "CLARABEL"
+        name = phase1_solver.upper()
+        return name, ({"phase1_solver": name} if name == "SINGVAL_ADMM" else None)
+    return ("SINGVAL_ADMM" if (solver or "").upper() == "SINGVAL_ADMM" else "CLARABEL"), None
 
 
 def feasible_start(fmap: SimplicialMap, k: float, fixed: tuple, *, log_rows: IterationLog, solver: str = "CLARABEL",
-                   rings: int = 2, phase1_max_iters: int = 30, margin: float = 1e-3) -> dict:
+                   rings: int = 2, phase1_max_iters: int = 30, margin: float = 1e-3,
+                   solver_options: dict | None = None) -> dict:
     """Phase-I: move ``fmap`` to a map with ``σmax/σmin <= k (1 - margin)`` and no flips, by local repair.
 
     See :func:`singval.apps.parameterization.repair.repair`: regional phase-I problems around the violating
@@ -133,7 +139,7 @@ def feasible_start(fmap: SimplicialMap, k: float, fixed: tuple, *, log_rows: Ite
     log_rows : IterationLog
     solver : str
         Solver of the regional phase-I problems (SINGVAL_ADMM runs its own phase-I, others through CVXPY).
-    rings, phase1_max_iters, margin
+    rings, phase1_max_iters, margin, solver_options
         See :func:`~singval.apps.parameterization.repair.repair`.
 
     Returns
@@ -150,7 +156,7 @@ def feasible_start(fmap: SimplicialMap, k: float, fixed: tuple, *, log_rows: Ite
     from singval.apps.parameterization.repair import repair
 
     U, info = repair(fmap.V, fmap.T, fmap.U, k, fixed, solver=solver, rings=rings,
-                     phase1_max_iters=phase1_max_iters, margin=margin,
+                     phase1_max_iters=phase1_max_iters, margin=margin, solver_options=solver_options,
                      progress=lambda row: (log_rows.rows.append(row), log_rows.progress and log_rows.progress(row)))
     fmap.set(U)
     info["violation"] = _violation(fmap.differentials(), k)
@@ -207,8 +213,9 @@ def parameterize(
     max_iters, init_max_iters, phase1_max_iters : int
         Most re-anchoring iterations for ``f_our`` / ``f_init`` / each regional phase-I (:func:`feasible_start`).
     phase1_solver : str, optional
-        Solver of the regional phase-I problems: default SINGVAL_ADMM (its own phase-I) when ``solver`` is
-        SINGVAL_ADMM, else Clarabel.
+        Solver of the regional phase-I problems ("SINGVAL_ADMM": the ADMM's own phase-I on every region).
+        Default: after SINGVAL_ADMM, SINGVAL_ADMM's automatic choice (its phase-I on large regions, Clarabel
+        on small ones), else Clarabel.
     tol : float, optional
         Relative objective decrease that stops the loop (default: per solver).
     tolerance : {"low", "default", "high"}
@@ -268,8 +275,9 @@ def parameterize(
     fmap0 = SimplicialMap(V, T, U0=prep.U_harmonic)
     A_h = fmap0.differentials()
     try:
-        p1 = feasible_start(fmap0, k, (verts, axes, vals), log_rows=rows, solver=_phase1_solver(phase1_solver, solver),
-                            phase1_max_iters=phase1_max_iters)
+        p1_name, p1_opts = _phase1_solver(phase1_solver, solver)
+        p1 = feasible_start(fmap0, k, (verts, axes, vals), log_rows=rows, solver=p1_name,
+                            phase1_max_iters=phase1_max_iters, solver_options=p1_opts)
     except InfeasibleError as exc:
         raise InfeasibleError(
             f"{prep.name} ({len(T)} tets): no map onto the cube with conformal distortion <= {k:g} was found from the "

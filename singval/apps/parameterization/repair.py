@@ -111,7 +111,7 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
            fixed: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]], *,
            solver: str = "CLARABEL", rings: int = 2, max_rings: int = 8, main_iters: int = 3,
            phase1_max_iters: int = 30, margin: float = 1e-3, max_rounds: int = 10,
-           ladder_ratio: float = 2.5, ladder_top: float = 400.0,
+           ladder_ratio: float = 2.5, ladder_top: float = 400.0, solver_options: dict | None = None,
            progress=None) -> tuple[NDArray[np.float64], dict]:
     """A map meeting bcd(k) everywhere, changed only near the tets of ``U`` that violate it.
 
@@ -128,7 +128,9 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
     fixed : (vertices (c,), axes (c,), values (c,))
         Coordinates held fixed everywhere (boundary vertices on their cube faces).
     solver : str
-        Solver of the regional problems (a conic solver: they need phase-I).
+        Solver of the regional problems (they need phase-I: a conic solver, or SINGVAL_ADMM's own).
+    solver_options : dict, optional
+        Options of that solver (e.g. ``{"phase1_solver": "SINGVAL_ADMM"}``).
     rings, max_rings : int
         Initial and largest growth of a region (vertex rings around the violations).
     main_iters, phase1_max_iters : int
@@ -167,7 +169,7 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
         last = stage == len(ladder) - 1
         U = _repair_to(full, U, bound, fixed, info, solver=solver, rings=rings, max_rings=max_rings,
                        main_iters=main_iters if last else 1, phase1_max_iters=phase1_max_iters, margin=margin,
-                       max_rounds=max_rounds, progress=progress, target=k)
+                       max_rounds=max_rounds, progress=progress, target=k, solver_options=solver_options)
         info["stage_times"].append(time.perf_counter() - ts)
     info["time"] = time.perf_counter() - t0
     return U, info
@@ -175,7 +177,7 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
 
 def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tuple, info: dict, *, solver: str,
                rings: int, max_rings: int, main_iters: int, phase1_max_iters: int, margin: float, max_rounds: int,
-               progress, target: float) -> NDArray[np.float64]:
+               progress, target: float, solver_options: dict | None = None) -> NDArray[np.float64]:
     """One stage of :func:`repair`: regional solves until ``U`` meets ``k (1 - margin)``."""
     V, T = full.V, full.T
     n = len(V)
@@ -214,7 +216,7 @@ def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tup
 
         try:
             solve(prob, solver=solver, max_iters=main_iters, phase1="always", phase1_max_iters=phase1_max_iters,
-                  callback=cb)
+                  callback=cb, solver_options=solver_options)
         except (InfeasibleError, SolverError) as exc:
             slack = getattr(exc, "slack", None)
             cand = _merged(U, sub_verts, fmap)

@@ -17,23 +17,26 @@ _OPTION_NAMES = set(AdmmOptions.__dataclass_fields__)
 
 
 #: below this many elements phase-I goes to Clarabel when ``phase1_solver="auto"`` (docs/architecture.md
-#: decision 17: measured crossover)
-PHASE1_ADMM_MIN_ELEMENTS = 0
-_SESSION_OPTIONS = {"phase1_solver", "phase1_admm_iters"}
+#: decision 17). Measured on a 3,917-tet bunny region (k = 400): Clarabel reached the optimum (slack 0.026)
+#: in 66 s, the ADMM slack 0.10 in 1,500 iterations (40 s), so small regions stay with Clarabel.
+PHASE1_ADMM_MIN_ELEMENTS = 10_000
+_SESSION_OPTIONS = {"phase1_solver", "phase1_admm_iters", "phase1_min_elements"}
 
 
 class AdmmSession(Session):
     """ADMM state kept across re-anchoring iterations, for the main problem and for phase-I.
 
     Phase-I (slacks on the σmin LMIs) runs in the ADMM too (:mod:`.phase1`) when ``phase1_solver`` is
-    ``"auto"`` (the default; Clarabel for eqc and below :data:`PHASE1_ADMM_MIN_ELEMENTS` elements) or
-    ``"SINGVAL_ADMM"``; any other name sends phase-I through CVXPY to that conic solver.
+    ``"auto"`` (the default; Clarabel for eqc and below ``phase1_min_elements`` elements, default
+    :data:`PHASE1_ADMM_MIN_ELEMENTS`) or ``"SINGVAL_ADMM"``; any other name sends phase-I through CVXPY
+    to that conic solver. ``phase1_admm_iters``: ADMM iterations per phase-I solve.
     """
 
     def __init__(self, rewriter: Rewriter, options: dict, *, verbose: bool = False) -> None:
         opts = dict(options)
+        self.phase1_min_elements = int(opts.pop("phase1_min_elements", PHASE1_ADMM_MIN_ELEMENTS))
         self.phase1_solver = str(opts.pop("phase1_solver", "auto")).upper()
-        self.phase1_admm_iters = int(opts.pop("phase1_admm_iters", 3000))
+        self.phase1_admm_iters = int(opts.pop("phase1_admm_iters", 1500))
         unknown = set(opts) - _OPTION_NAMES
         if unknown:
             from singval.errors import SolverError
@@ -52,7 +55,7 @@ class AdmmSession(Session):
         if self.phase1_solver == NAME:
             return self.structure.bound.kind != "eqc"
         return (self.phase1_solver == "AUTO" and self.structure.bound.kind != "eqc"
-                and self.admm.m >= PHASE1_ADMM_MIN_ELEMENTS)
+                and self.admm.m >= self.phase1_min_elements)
 
     def solve(self, phase1: bool = False) -> StepInfo:
         if phase1 and self._phase1_in_admm():

@@ -44,6 +44,12 @@ __all__ = ["AdmmPhase1", "PHASE1_MARGIN", "map_slack", "prox_slack_min"]
 #: slack is zero once the ADMM's primal residual is below this fraction of the bound
 PHASE1_MARGIN = 1e-3
 
+#: phase-I's fixed penalty: the price of a unit of slack in the prox is 1/ρ. Measured on the first repair
+#: region of the decimated bunny (3,917 tets, k = 400; Clarabel's optimum 0.026): the map's slack after 1,500
+#: iterations was 4.1 (ρ = 100), 1.3 (10), 0.34 (1), 0.100 (0.1), 0.096 (0.01 and 0.001: every deficit
+#: goes to slack at once, the prox no longer depends on ρ)
+PHASE1_RHO = 0.1
+
 
 def _water_level(lam: Array, c: Array) -> Array:
     """``u`` with ``Σ_i max(u - λ_i, 0) = c`` (λ (m, d) ascending, c (m,) >= 0)."""
@@ -149,8 +155,17 @@ class AdmmPhase1(AdmmSolver):
         if self.kind == "eqc":
             raise ValueError("eqc needs no phase-I (tau is free)")
         self.max_iters = max_iters
-        # no energy: ρ sets only the weight of the slacks against the copies; c_j = 1/(ρ w_j) ~ 1
-        self.rho = float(self.opt.rho) if self.opt.rho is not None else 1.0 / float(np.median(self.w))
+        # The slacks are summed unweighted; in the main solver's volume-weighted norm the price of slack j in
+        # its prox would be 1/(ρ w_j), spread over the tets' volume range (10³ on the bunny), and the duals of
+        # the small tets must grow by that much: measured, the primal residual stalled at 0.4 % after 3,000
+        # iterations on a 3.9k-tet bunny region. Phase-I uses the unweighted norm instead (the consensus
+        # A = Z_c holds either way): one price c = 1/ρ for every slack, ρ fixed (no residual balancing).
+        self.vol = self.w
+        self.w = np.ones_like(self.w)
+        self.w9 = np.ones_like(self.w9)
+        self.L = (self.D.T @ self.D).tocsr()
+        self.rho = float(self.opt.rho) if self.opt.rho is not None else PHASE1_RHO
+        self.adapt = 0
         if not self.fixed_cols.size:
             # translations do not change A: pin the first vertex (L alone is singular)
             self.fixed_cols = np.arange(self.d)
@@ -240,7 +255,7 @@ class AdmmPhase1(AdmmSolver):
             Z3_old = self.Z3
             if self.Z3 is not None:
                 A3 = alpha * A + (1 - alpha) * self.Z3
-                self.Z3 = project_ball(A3 + self.U3, self.w, budget)
+                self.Z3 = project_ball(A3 + self.U3, self.vol, budget)
                 self.U3 += A3 - self.Z3
             if it % opt.check_every and it < self.max_iters:
                 continue
