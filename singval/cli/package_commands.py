@@ -47,16 +47,19 @@ def example_configs() -> list[Path]:
 
 
 def _summary(path: Path) -> tuple[str, str]:
-    """``(app, first comment line)`` of an example config."""
-    app, about = "", ""
-    for line in path.read_text(encoding="utf-8").splitlines():
-        text = line.strip()
-        if text.startswith("#") and not about and "yaml-language-server" not in text:
-            about = text.lstrip("# ").strip()
-        elif text.startswith("app:"):
-            app = text.split(":", 1)[1].split("#", 1)[0].strip()
-            break
-    return app, about
+    """``(app, what it sets up)`` of an example config: mesh, handles, energy, constraints when it has them,
+    else its first comment line."""
+    from singval.cli.commands import _describe
+    from singval.config import load_config
+    from singval.errors import ConfigError
+
+    about = next((line.lstrip("# ").strip() for line in path.read_text(encoding="utf-8").splitlines()
+                  if line.startswith("#") and "yaml-language-server" not in line), "")
+    try:
+        cfg = load_config(path)
+    except ConfigError as exc:
+        return "?", f"invalid: {exc}"
+    return cfg.app, _describe(cfg).removeprefix(", ") or about
 
 
 def schema(
