@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
+from singval.config.limits import MAX_BYTES, check_size, check_yaml
 from singval.config.models import APP_MODELS, AppConfig, RunConfigBase
 from singval.errors import ConfigError
 
@@ -127,6 +128,7 @@ def parse_override(text: str) -> Override:
         p = p.strip()
         path.append(int(p) if p.lstrip("-").isdigit() else p)
     try:
+        check_yaml(raw, f"--set {key}")
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError as exc:
         raise _error(f"--set {text!r}: the value {raw!r} is not valid YAML ({' '.join(str(exc).split())})") from None
@@ -323,6 +325,7 @@ def parse_config(text: str, *, source: str = "<config>", base_dir: str | Path = 
     ConfigError
         One-line message naming the source, line, key path and problem.
     """
+    check_yaml(text, source)  # alias bombs, deep nesting, huge input: refused before anything expands them
     lines = _line_map(text, source)
     try:
         data = yaml.safe_load(text)
@@ -369,8 +372,14 @@ def load_config(path: str | Path, overrides: Iterable[Override | str] = ()) -> R
         raise _error(f"{p}: no such config file (working directory {Path.cwd()})")
     if p.is_dir():
         raise _error(f"{p}: is a folder; give a YAML config file")
+    if not p.is_file():
+        raise _error(f"{p}: is not a regular file (a device, pipe or socket); give a YAML config file")
     try:
-        text = p.read_text(encoding="utf-8")
+        check_size(p.stat().st_size, str(p))
+        with p.open("rb") as fh:
+            raw = fh.read(MAX_BYTES + 1)  # the file may grow after stat
+        check_size(len(raw), str(p))
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise _error(f"{p}: cannot read the config ({exc})") from None
     stem = "".join(c if c.isalnum() or c in "._-" else "_" for c in p.stem) or "run"
