@@ -64,3 +64,8 @@ class MeshError(SingvalError, ValueError):
 
 class ConfigError(SingvalError, ValueError):
     """A configuration file or value is invalid."""
+
+
+class OutputError(SingvalError, OSError):
+    """An output folder cannot be written (read-only or full file system, no permission); nothing partial
+    is left and earlier results are untouched."""

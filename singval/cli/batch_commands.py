@@ -2,7 +2,8 @@
 
 No maths here: planning, storing and running live in :mod:`singval.runs.batch`.
 Exit codes: 0 every run has a result, 1 some run crashed / errored / timed out, 2 bad input
-(config, sweep, solver name, database, executor), 130 interrupted.
+(config, sweep, solver name, database, executor, an output folder that cannot be written), 130 interrupted
+(Ctrl-C, SIGTERM or SIGHUP; the runs in flight are stopped and not recorded).
 """
 
 from __future__ import annotations
@@ -113,6 +114,7 @@ def _executor(kind, workers, scheduler, connect_timeout, timeout):
 
 
 def _run(specs, store, out, executor, *, force=False, retry_failed=False, quiet=False):
+    from singval.errors import OutputError
     from singval.runs.batch.engine import run_batch
     from singval.runs.batch.progress import BatchProgress
     from singval.runs.batch.store import StoreError
@@ -120,7 +122,7 @@ def _run(specs, store, out, executor, *, force=False, retry_failed=False, quiet=
     try:
         return run_batch(specs, store, out, executor, force=force, retry_failed=retry_failed,
                          progress=BatchProgress(console=_err(), quiet=quiet), argv=["singval", *sys.argv[1:]])
-    except StoreError as exc:
+    except (StoreError, OutputError) as exc:
         _fail(str(exc))
     finally:
         executor.close()

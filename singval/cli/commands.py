@@ -117,16 +117,22 @@ def run(
 ) -> None:
     """Run a config into a folder: result.json, mesh.vtu, convergence.png, distortion_hist.png, render.png, run.log.
 
-    Exit code 0 certified, 3 a bound is violated, 1 infeasible / solver failure, 2 bad input.
+    Exit code 0 certified, 3 a bound is violated, 1 infeasible / solver failure, 2 bad input or an output folder
+    that cannot be written, 130 interrupted (Ctrl-C, SIGTERM).
     """
+    from singval.errors import OutputError
     from singval.runs import run_config
+    from singval.runs.signals import stop_on_signals
 
     try:
-        outcome = run_config(config, out=out, solver=solver, overrides=set_ or [], force=force, console=_err(),
-                             quiet=quiet)
+        with stop_on_signals():  # kill PID (SIGTERM) unwinds like Ctrl-C
+            outcome = run_config(config, out=out, solver=solver, overrides=set_ or [], force=force, console=_err(),
+                                 quiet=quiet)
     except KeyboardInterrupt:
         _err().print("[bold red]interrupted[/]: no partial output folder was left behind")
         raise typer.Exit(130) from None
+    except OutputError as exc:
+        _fail(str(exc))
     if outcome.out_dir is None:
         _fail(outcome.message, outcome.exit_code)
     typer.echo(f"{outcome.status}: outputs in {outcome.out_dir}")

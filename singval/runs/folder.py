@@ -7,6 +7,7 @@ on request (``force``) and only once the new one is complete.
 
 from __future__ import annotations
 
+import errno
 import logging
 import os
 import shutil
@@ -14,14 +15,27 @@ import tempfile
 import time
 from pathlib import Path
 
-from singval.errors import ConfigError
+from singval.errors import ConfigError, OutputError
 
-__all__ = ["MARKER", "StagedFolder", "check_destination"]
+__all__ = ["DISK_ERRNOS", "MARKER", "StagedFolder", "check_destination", "output_error"]
 
 log = logging.getLogger(__name__)
 
 #: File every run folder holds, so ``force`` only ever replaces singval run folders.
 MARKER = ".singval-run"
+
+
+#: errno values that mean "this file system cannot take the output" (full, read-only, no permission, quota).
+DISK_ERRNOS = frozenset({errno.ENOSPC, errno.EROFS, errno.EACCES, errno.EPERM, errno.EDQUOT, errno.EFBIG})
+
+
+def output_error(out: Path, exc: OSError) -> OutputError:
+    """The :class:`OutputError` for writing the run folder ``out`` failing with ``exc``."""
+    why = {errno.ENOSPC: "the file system is full", errno.EDQUOT: "the disk quota is exceeded",
+           errno.EROFS: "the file system is read-only", errno.EFBIG: "a file is too large for the file system"}.get(
+        exc.errno or 0, exc.strerror or str(exc))
+    return OutputError(f"{out}: cannot write the run folder: {why} ([Errno {exc.errno}] {exc.strerror}); nothing "
+                       "was kept and earlier results are untouched; free some space or choose another --out")
 
 
 def _is_run_folder(p: Path) -> bool:
@@ -56,15 +70,26 @@ class StagedFolder:
     ----------
     out : Path
         Destination folder.
+
+    Raises
+    ------
+    OutputError
+        The staging folder cannot be created (read-only or full file system, no permission).
     """
 
     def __init__(self, out: Path) -> None:
         self.out = Path(out).absolute()
-        self.out.parent.mkdir(parents=True, exist_ok=True)
-        self.path = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.partial-", dir=self.out.parent))
-        os.chmod(self.path, 0o755)
-        (self.path / MARKER).write_text("singval run folder\n", encoding="utf-8")
+        self.path = self.out.parent / f".{self.out.name}.partial-"  # until created
         self.committed: Path | None = None
+        try:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            self.path = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.partial-", dir=self.out.parent))
+            os.chmod(self.path, 0o755)
+            (self.path / MARKER).write_text("singval run folder\n", encoding="utf-8")
+        except OSError as exc:
+            if self.path.is_dir():
+                self.discard()
+            raise output_error(self.out, exc) from None
 
     def discard(self) -> None:
         """Delete the staging folder (after a failure or interruption)."""

@@ -22,7 +22,7 @@ from singval.config import RunConfigBase, config_dict, key_lines, load_config
 from singval.errors import ConfigError, InfeasibleError, SingvalError, SolverError
 from singval.names import RunStatus
 from singval.runs.apps import get_runner
-from singval.runs.folder import StagedFolder, check_destination
+from singval.runs.folder import DISK_ERRNOS, StagedFolder, check_destination, output_error
 from singval.runs.outputs import write_failure_outputs, write_json
 from singval.runs.progress import Reporter
 
@@ -190,7 +190,8 @@ def run_config(
     Notes
     -----
     Exceptions other than singval's (bugs, ``KeyboardInterrupt``) propagate, after the staging
-    folder is removed: no partial folder is ever left behind.
+    folder is removed: no partial folder is ever left behind. So does
+    :class:`~singval.errors.OutputError` (the folder cannot be written: full or read-only file system).
     """
     overrides = list(overrides)
     if solver is not None:
@@ -284,6 +285,10 @@ def run_config(
         committed = True
     except _BadInput as exc:
         return _invalid(str(exc), name)
+    except OSError as exc:  # full or read-only file system: the staging folder goes, earlier results stay
+        if exc.errno in DISK_ERRNOS:
+            raise output_error(out_dir, exc) from None
+        raise
     except BaseException:
         log.debug("run %s aborted:\n%s", name, traceback.format_exc())
         raise

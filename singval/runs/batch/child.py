@@ -9,7 +9,8 @@ row fields of the run (status, objective, certificate, times, ...) as JSON to ``
 (atomically), then exits 0. When stdin reaches end-of-file before the run is over (the parent
 died, e.g. ``kill -9`` of the batch), the child interrupts itself: the run's staging folder is
 removed and nothing is written. A crash (segfault, out of memory) leaves no ``result`` file; the
-parent records the run as ``crashed`` with the exit code.
+parent records the run as ``crashed`` with the exit code. SIGINT and SIGTERM interrupt the run the
+same way (whatever the shell that started the batch ignored), exit code 130, nothing recorded.
 """
 
 from __future__ import annotations
@@ -33,16 +34,34 @@ log = logging.getLogger(__name__)
 ORPHAN_GRACE = 5.0
 
 
-def _watch_parent(stream) -> None:
-    """Block until the parent closes our stdin; then stop the run (softly, then hard)."""
+def _remove_staging(out: str | None) -> None:
+    """Remove the staging folders of the run whose destination is ``out`` (``.<name>.partial-*``)."""
+    if not out:
+        return
+    import glob
+    import shutil
+
+    dest = Path(out)
+    for p in glob.glob(os.path.join(glob.escape(str(dest.parent)), f".{glob.escape(dest.name)}.partial-*")):
+        shutil.rmtree(p, ignore_errors=True)
+
+
+def _watch_parent(stream, out: str | None = None) -> None:
+    """Block until the parent closes our stdin; then stop the run (softly, then hard).
+
+    The soft stop is a SIGTERM to this process, which :func:`singval.runs.signals.restore_interrupt`
+    turned into ``KeyboardInterrupt`` whatever the disposition inherited from the shell (under
+    ``nohup`` or ``&`` SIGINT is ignored). If the run has not stopped after :data:`ORPHAN_GRACE`
+    seconds (e.g. inside a long solver call), its staging folder is removed here and the process exits.
+    """
     try:
         while stream.read(65536):
             pass
     except (OSError, ValueError):
         pass
-    # a real SIGINT (unlike _thread.interrupt_main) also wakes a main thread blocked in a system call
-    os.kill(os.getpid(), signal.SIGINT)
+    os.kill(os.getpid(), signal.SIGTERM)
     time.sleep(ORPHAN_GRACE)
+    _remove_staging(out)
     os._exit(70)
 
 
@@ -123,6 +142,7 @@ def _settings(solver: str | None, preset: str, options: dict | None) -> dict:
 def run_spec(spec_data: dict, out: str, force: bool) -> dict[str, Any]:
     """Run one planned run in this process; returns the row fields (status ``error`` on a bug)."""
     from singval.config import config_dict, load_config
+    from singval.errors import OutputError
     from singval.runs import run_config
     from singval.runs.batch.plan import RunSpec, run_key
 
@@ -144,6 +164,8 @@ def run_spec(spec_data: dict, out: str, force: bool) -> dict[str, Any]:
                                        spec.preset, cfg.solver.options)
     except KeyboardInterrupt:
         raise
+    except OutputError as exc:  # full / read-only file system: recorded as an error, --retry-failed reruns it
+        fields = {"status": "error", "exit_code": 2, "message": str(exc), "error": str(exc), "output_path": None}
     except Exception as exc:  # a bug: record it, the batch goes on
         tb = traceback.format_exc()
         log.error("run %s failed:\n%s", spec.label, tb)
@@ -174,15 +196,20 @@ def main(argv: list[str] | None = None, *, message: dict | None = None) -> int:
     os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
     logging.basicConfig(level=logging.WARNING, stream=sys.stderr,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    from singval.runs.signals import restore_interrupt
+
+    restore_interrupt()  # SIGINT / SIGTERM -> KeyboardInterrupt, whatever the shell that started the batch did
     msg = message if message is not None else read_message()
     if msg is None:
         print("singval batch child: no run on stdin", file=sys.stderr)
         return 2
-    threading.Thread(target=_watch_parent, args=(sys.stdin,), daemon=True, name="parent-watch").start()
+    threading.Thread(target=_watch_parent, args=(sys.stdin, msg.get("out")), daemon=True,
+                     name="parent-watch").start()
     try:
         fields = run_spec(msg["spec"], msg["out"], bool(msg.get("force")))
-    except KeyboardInterrupt:
-        print("singval batch child: interrupted (the batch went away); nothing recorded", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        _remove_staging(msg.get("out"))
+        print(f"singval batch child: interrupted ({exc or 'SIGINT'}); nothing recorded", file=sys.stderr)
         return 130
     _write_json(Path(msg["result"]), fields)
     return 0

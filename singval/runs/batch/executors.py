@@ -201,21 +201,25 @@ class ChildProcess:
             time.sleep(interval)
         return r
 
-    def kill(self, grace: float = 2.0) -> None:
-        """Stop the run: close its stdin (the child then stops softly and removes its staging folder),
-        then SIGTERM after ``grace`` s, then SIGKILL after 3 s more."""
+    def stop(self) -> None:
+        """Ask the run to stop (non-blocking): close its stdin and send SIGTERM; the child unwinds like
+        Ctrl-C and removes its staging folder."""
         with contextlib.suppress(OSError):
             if self.proc.stdin and not self.proc.stdin.closed:
                 self.proc.stdin.close()
-        for step in (lambda: None, self.proc.terminate, self.proc.kill):
-            if self.proc.poll() is not None:
-                return
-            step()
-            try:
-                self.proc.wait(grace if step is not self.proc.kill else None)
-                return
-            except subprocess.TimeoutExpired:
-                grace = 3.0
+        if self.proc.poll() is None:
+            with contextlib.suppress(OSError):
+                self.proc.terminate()
+
+    def kill(self, grace: float = 5.0) -> None:
+        """:meth:`stop`, then SIGKILL if the process is still there after ``grace`` s."""
+        self.stop()
+        try:
+            self.proc.wait(grace)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(OSError):
+                self.proc.kill()
+            self.proc.wait()
 
     def _finish(self, rc: int, timed_out: bool = False) -> dict:
         elapsed = time.perf_counter() - self.t0
@@ -316,12 +320,15 @@ class LocalExecutor:
             self.close()
 
     def close(self) -> None:
-        """Stop the runs still going (their staging folders are removed by the children)."""
-        for c in self._running:
+        """Stop the runs still going, all at once (their staging folders are removed by the children)."""
+        running, self._running = self._running, []
+        for c in running:
+            with contextlib.suppress(Exception):
+                c.stop()
+        for c in running:
             with contextlib.suppress(Exception):
                 c.kill()
                 c._finish(c.proc.returncode or 0)
-        self._running = []
 
 
 def _dask_task(task: dict, command: list[str] | None, timeout: float | None, threads: int | None) -> dict:
@@ -472,13 +479,17 @@ class DaskExecutor:
                               "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
                 yield t, fields
         finally:
-            self.close()
+            self._cancel()
 
-    def close(self) -> None:
+    def _cancel(self) -> None:
+        """Cancel the tasks of the last :meth:`run` still pending (the client stays up for the next one)."""
         with contextlib.suppress(Exception):
             if self._futures and self.client is not None:
                 self.client.cancel(self._futures)
         self._futures = []
+
+    def close(self) -> None:
+        self._cancel()
         with contextlib.suppress(Exception):
             if self.client is not None:
                 self.client.close()

@@ -37,7 +37,8 @@ def format_done(label: str, row: dict) -> str:
     """One line for a finished run."""
     st = row.get("status")
     if st in ("certified", "bound_violated"):
-        facts = (f"objective {_num(row.get('objective'), '.7g')}, max distortion {_num(row.get('max_distortion'), '.5g')}"
+        facts = (f"objective {_num(row.get('objective'), '.7g')}, "
+                 f"max distortion {_num(row.get('max_distortion'), '.5g')}"
                  f", {row.get('iterations')} it, {_num(row.get('total_time'), '.1f')} s")
     else:
         facts = (row.get("message") or "").splitlines()[0][:160] if row.get("message") else ""
@@ -81,6 +82,18 @@ class BatchProgress:
                                      TimeRemainingColumn(), console=self.console, transient=False)
             self.progress.start()
             self.task = self.progress.add_task(self._desc(), total=total)
+
+    def add(self, n: int) -> None:
+        """``n`` more runs to do (taken over from another batch that went away)."""
+        self.total += n
+        if self.progress is not None:
+            self.progress.update(self.task, total=self.total, description=self._desc())
+
+    def note(self, text: str) -> None:
+        """One line for the user (e.g. waiting for another batch)."""
+        if self.quiet:
+            return
+        (self.progress.console if self.progress is not None else self.console).print(f"note: {escape(text)}")
 
     def started(self, label: str) -> None:
         self.running += 1

@@ -11,10 +11,16 @@ Tables
 ``batches``
     One row per batch invocation (``status`` ``running`` until it ends: ``done`` / ``interrupted``;
     a batch that was killed stays ``running``).
+``claims``
+    The runs a batch is running now (run key -> batch, host, pid and the pid's start time). Two
+    batches on one store never run the same run at once: a run claimed by a live batch is left to it
+    (and waited for); a claim whose process is gone (killed batch) is taken over. A claim is released
+    in the transaction that writes its run's row, and when its batch ends.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -93,6 +99,8 @@ _SCHEMA = [
     "CREATE TABLE IF NOT EXISTS batches (batch_id TEXT PRIMARY KEY, started TEXT, finished TEXT, status TEXT, "
     "argv TEXT, executor TEXT, workers INTEGER, planned INTEGER, skipped INTEGER, ran INTEGER, failed INTEGER, "
     "wall_time REAL, host TEXT)",
+    "CREATE TABLE IF NOT EXISTS claims (run_key TEXT PRIMARY KEY, batch_id TEXT NOT NULL, host TEXT, pid INTEGER, "
+    "pid_start TEXT, claimed TEXT)",
 ]
 
 
@@ -142,6 +150,9 @@ class ResultStore:
         if "locked" in low or "busy" in low:
             why = (f"the database is locked by another process (waited {self.timeout:g} s); wait for the other "
                    "batch to finish, or use another --db")
+        elif "disk is full" in low or "no space" in low:
+            why = ("cannot be written: the disk is full (earlier rows are kept); free some space and rerun the "
+                   "same command")
         elif "not a database" in low or "malformed" in low or "file is encrypted" in low:
             why = "is not a singval results database (not an SQLite file, or damaged); give another --db"
         elif "unable to open" in low or "readonly" in low or "read-only" in low or "permission" in low:
@@ -222,10 +233,8 @@ class ResultStore:
     @staticmethod
     def _close_quietly(conn: sqlite3.Connection | None) -> None:
         if conn is not None:
-            try:
+            with contextlib.suppress(sqlite3.Error):
                 conn.close()
-            except sqlite3.Error:
-                pass
 
     @property
     def conn(self) -> sqlite3.Connection:
@@ -246,24 +255,25 @@ class ResultStore:
 
     # ------------------------------------------------------------------------------------- writes
 
-    def _write(self, sql: str, params: Iterable[Any]) -> None:
+    def _write(self, sql: str, params: Iterable[Any], *more: tuple[str, Iterable[Any]]) -> None:
         conn = self.conn
         try:
             conn.execute("BEGIN IMMEDIATE")  # one transaction: the row is there whole or not at all
             conn.execute(sql, tuple(params))
+            for q, ps in more:
+                conn.execute(q, tuple(ps))
             conn.execute("COMMIT")
         except sqlite3.Error as exc:
             if conn.in_transaction:
-                try:
+                with contextlib.suppress(sqlite3.Error):
                     conn.execute("ROLLBACK")
-                except sqlite3.Error:
-                    pass
             raise self._explain(exc) from None
 
-    def put(self, row: Mapping[str, Any]) -> None:
+    def put(self, row: Mapping[str, Any], release: str | None = None) -> None:
         """Insert (or replace) one run's row, in one transaction.
 
-        ``row`` holds column values; JSON columns may be given as Python data.
+        ``row`` holds column values; JSON columns may be given as Python data. ``release``: a batch id
+        whose claim on the run is dropped in the same transaction.
         """
         values = []
         for c in COLUMNS:
@@ -277,7 +287,15 @@ class ResultStore:
         if unknown:
             raise ValueError(f"unknown columns {sorted(unknown)}")
         cols = ", ".join(COLUMNS)
-        self._write(f"INSERT OR REPLACE INTO runs ({cols}) VALUES ({', '.join('?' * len(COLUMNS))})", values)
+        more = [("DELETE FROM claims WHERE run_key = ? AND batch_id = ?", (row["run_key"], release))] if release else []
+        self._write(f"INSERT OR REPLACE INTO runs ({cols}) VALUES ({', '.join('?' * len(COLUMNS))})", values, *more)
+
+    # ------------------------------------------------------------------------------------- claims
+    # (claiming itself: singval.runs.batch.claims)
+
+    def release(self, batch_id: str) -> None:
+        """Drop every claim of ``batch_id`` (its batch ends)."""
+        self._write("DELETE FROM claims WHERE batch_id = ?", (batch_id,))
 
     def begin_batch(self, *, argv: list[str] | None, executor: str, workers: int, planned: int, skipped: int) -> str:
         """Record the start of a batch; returns its id."""
@@ -287,10 +305,13 @@ class ResultStore:
                     (bid, _now(), json.dumps(argv or []), executor, workers, planned, skipped, socket.gethostname()))
         return bid
 
-    def end_batch(self, batch_id: str, *, status: str, ran: int, failed: int, wall_time: float) -> None:
-        """Record the end of a batch (``done`` or ``interrupted``)."""
-        self._write("UPDATE batches SET finished = ?, status = ?, ran = ?, failed = ?, wall_time = ? WHERE batch_id = ?",
-                    (_now(), status, ran, failed, wall_time, batch_id))
+    def end_batch(self, batch_id: str, *, status: str, ran: int, failed: int, wall_time: float,
+                  skipped: int | None = None) -> None:
+        """Record the end of a batch (``done`` or ``interrupted``) and drop its claims."""
+        self._write("UPDATE batches SET finished = ?, status = ?, ran = ?, failed = ?, wall_time = ?, "
+                    "skipped = COALESCE(?, skipped) WHERE batch_id = ?",
+                    (_now(), status, ran, failed, wall_time, skipped, batch_id),
+                    ("DELETE FROM claims WHERE batch_id = ?", (batch_id,)))
 
     # -------------------------------------------------------------------------------------- reads
 
@@ -331,8 +352,6 @@ def decode(row: Mapping[str, Any]) -> dict:
     for c in _JSON_COLUMNS:
         v = out.get(c)
         if isinstance(v, str):
-            try:
+            with contextlib.suppress(ValueError):
                 out[c] = json.loads(v)
-            except ValueError:
-                pass
     return out
