@@ -7,15 +7,15 @@ import os
 import re
 import signal
 import sqlite3
-import time
 from pathlib import Path
 
 import pytest
 from matplotlib import image as mpimg
 
+from singval.runs.batch.child import ORPHAN_GRACE
 from singval.runs.batch.plan import plan_batch
 
-from .conftest import BAR, TINY, cli, cli_env, cli_process, fault_env, rows
+from .conftest import BAR, EVENT_WAIT, TINY, cli, cli_process, fault_env, group_gone, rows, wait_for
 
 SWEEP = ["--sweep", "constraints.0.k=2,3"]
 SOLVERS = ["--solvers", "SCS,CLARABEL"]
@@ -25,9 +25,8 @@ SOLVERS = ["--solvers", "SCS,CLARABEL"]
 def local_batch(tmp_path_factory):
     d = tmp_path_factory.mktemp("batch")
     args = ["batch", BAR, *SOLVERS, *SWEEP, *TINY, "--out", d / "runs", "--db", d / "r.sqlite", "--workers", "2"]
-    t0 = time.perf_counter()
     first = cli(*args)
-    return d, args, first, time.perf_counter() - t0
+    return d, args, first, None
 
 
 def test_batch_writes_one_row_and_folder_per_run(local_batch):
@@ -56,12 +55,12 @@ def test_batch_writes_one_row_and_folder_per_run(local_batch):
 def test_rerun_skips_everything(local_batch):
     d, args, _, _ = local_batch
     before = rows(d / "r.sqlite")
-    t0 = time.perf_counter()
+    logs = {p: p.stat().st_mtime_ns for p in (d / "runs" / "_logs").iterdir()}
     again = cli(*args)
     assert again.exit_code == 0, again.output
     assert "4 skipped" in again.output and "0 run" in again.output
-    assert time.perf_counter() - t0 < 15
     assert rows(d / "r.sqlite") == before
+    assert {p: p.stat().st_mtime_ns for p in (d / "runs" / "_logs").iterdir()} == logs  # no run process started
 
 
 def test_dry_run_lists_the_plan(local_batch):
@@ -103,34 +102,31 @@ def _n_rows(db: Path) -> int:
         return 0
 
 
+def _staging(out: Path) -> list[Path]:
+    return [p for p in out.iterdir() if ".partial-" in p.name] if out.exists() else []
+
+
+#: Bound (s) for the run processes of a stopped batch to be gone: the child's own grace before it exits hard,
+#: the executor's SIGKILL grace, and a wide margin for a loaded machine (a bound of the behaviour, not a speed).
+STOP_BOUND = 4 * (ORPHAN_GRACE + 5.0) + EVENT_WAIT / 4
+
+
 def test_kill_9_mid_batch_leaves_no_half_row_and_rerun_completes(tmp_path, monkeypatch):
-    fault_env(monkeypatch, "sleep", "3")  # the k=3 runs hang inside the app until killed
+    mark = tmp_path / "hanging.pid"
+    env = fault_env(monkeypatch, "sleep", "3", mark)  # the k=3 runs hang inside the app until killed
     db, out = tmp_path / "r.sqlite", tmp_path / "runs"
     args = ["batch", BAR, "--solvers", "SCS", "--sweep", "constraints.0.k=2,3", *TINY, "--out", out, "--db", db,
             "--workers", "2"]
-    proc = cli_process(*args, env={**cli_env(), **{k: os.environ[k] for k in (
-        "SINGVAL_BATCH_CHILD", "SINGVAL_FAULT_MODE", "SINGVAL_FAULT_WHEN")}})
-    deadline = time.time() + 60
-    while time.time() < deadline and not _n_rows(db):
-        time.sleep(0.3)
-    staging = [p for p in out.iterdir() if ".partial-" in p.name] if out.exists() else []
-    assert staging, "the hanging run should be mid-run (staging folder present)"
+    proc = cli_process(*args, env=env)
+    wait_for("the k=2 row and the k=3 run mid-run", lambda: _n_rows(db) and mark.exists(), proc)
+    assert _staging(out), "the hanging run is mid-run: its staging folder exists"
     os.kill(proc.pid, signal.SIGKILL)  # the batch process only; its run processes notice and stop
-    proc.wait(10)
-    pgid = proc.pid
-    deadline = time.time() + 20
-    while time.time() < deadline:
-        try:
-            os.killpg(pgid, 0)
-        except ProcessLookupError:
-            break
-        time.sleep(0.2)
-    else:
-        pytest.fail("run processes outlived the killed batch")
+    proc.wait()
+    wait_for("the run processes of the killed batch to end", lambda: group_gone(proc.pid), timeout=STOP_BOUND)
     before = rows(db)
     assert [r["status"] for r in before] == ["certified"] and json.loads(before[0]["sweep"]) == {
         "constraints.0.k": 2}
-    assert not [p for p in out.iterdir() if ".partial-" in p.name]  # the interrupted run removed its staging
+    assert not _staging(out)  # the interrupted run removed its staging
     monkeypatch.delenv("SINGVAL_BATCH_CHILD")
     r = cli(*args)
     assert r.exit_code == 0, r.output
@@ -140,20 +136,30 @@ def test_kill_9_mid_batch_leaves_no_half_row_and_rerun_completes(tmp_path, monke
     assert "1 skipped" in r.output and "1 run (1 certified)" in r.output
 
 
-def test_ctrl_c_records_nothing_and_cleans_up(tmp_path, monkeypatch):
-    fault_env(monkeypatch, "sleep", "2")
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
+def test_ctrl_c_records_nothing_and_cleans_up(tmp_path, monkeypatch, how):
+    """Ctrl-C (SIGINT to the whole process group, as a terminal does) or ``kill PID`` (SIGTERM to the batch
+    only): exit 130, no row, no staging folder, no process left; the same command then completes."""
+    mark = tmp_path / "hanging.pid"
+    env = fault_env(monkeypatch, "sleep", "2", mark)
     db, out = tmp_path / "r.sqlite", tmp_path / "runs"
-    proc = cli_process("batch", BAR, "--solvers", "SCS", "--sweep", "constraints.0.k=2", *TINY, "--out", out,
-                       "--db", db, env={**cli_env(), **{k: os.environ[k] for k in (
-                           "SINGVAL_BATCH_CHILD", "SINGVAL_FAULT_MODE", "SINGVAL_FAULT_WHEN")}})
-    deadline = time.time() + 60
-    while time.time() < deadline and not (out.exists() and [p for p in out.iterdir() if ".partial-" in p.name]):
-        time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C in a terminal: the whole process group
-    output = proc.communicate(timeout=30)[0].decode()
+    args = ["batch", BAR, "--solvers", "SCS", "--sweep", "constraints.0.k=2", *TINY, "--out", out, "--db", db]
+    proc = cli_process(*args, env=env)
+    wait_for("the run to be mid-run", mark.exists, proc)
+    assert _staging(out)
+    if how == "ctrl-c":
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        os.kill(proc.pid, signal.SIGTERM)
+    output = proc.communicate(timeout=STOP_BOUND)[0].decode()
     assert proc.returncode == 130, output
     assert "interrupted" in output and "Traceback" not in output
-    assert rows(db) == [] and not [p for p in out.iterdir() if ".partial-" in p.name]
+    wait_for("the run process to end", lambda: group_gone(proc.pid), timeout=STOP_BOUND)
+    assert rows(db) == [] and not _staging(out)
+    monkeypatch.delenv("SINGVAL_BATCH_CHILD")
+    r = cli(*args)
+    assert r.exit_code == 0 and "1 run (1 certified)" in r.output, r.output
+    assert [x["status"] for x in rows(db)] == ["certified"]
 
 
 def test_crash_recorded_and_batch_goes_on(tmp_path, monkeypatch):
