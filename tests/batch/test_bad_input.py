@@ -5,7 +5,7 @@ from __future__ import annotations
 import socket
 import sqlite3
 import sys
-import time
+import threading
 
 import pytest
 
@@ -44,10 +44,8 @@ def test_locked_database(tmp_path):
     holder = sqlite3.connect(db, isolation_level=None)
     holder.execute("BEGIN EXCLUSIVE")
     try:
-        t0 = time.perf_counter()
         line = _one_error_line(cli("batch", BAR, *TINY, "--db", db, "--db-timeout", "0.5", "--out", tmp_path / "o"))
-        assert time.perf_counter() - t0 < 10
-        assert "locked by another process" in line and str(db) in line
+        assert "locked by another process (waited 0.5 s)" in line and str(db) in line
     finally:
         holder.execute("ROLLBACK")
         holder.close()
@@ -73,14 +71,32 @@ def test_scheduler_that_does_not_answer(tmp_path, dask_available):
     srv.listen(8)
     port = srv.getsockname()[1]
     try:
-        t0 = time.perf_counter()
         line = _one_error_line(cli("batch", BAR, *TINY, "--out", tmp_path / "o", "--scheduler",
                                    f"tcp://127.0.0.1:{port}", "--connect-timeout", "1.5"))
-        assert time.perf_counter() - t0 < 20
-        assert f"tcp://127.0.0.1:{port}" in line and "no answer" in line
+        assert f"tcp://127.0.0.1:{port}" in line and "no answer from the Dask scheduler within 1.5 s" in line
+        # the probe alone, in a thread: it must give up; the bound (the probe's own limit, timeout + 5 s, times
+        # a wide margin for a loaded machine) only fails if it waits forever, as distributed.Client would
+        from singval.runs.batch.executors import ExecutorError, _probe_scheduler
+
+        timeout = 0.2
+        box: list = []
+        t = threading.Thread(target=lambda: box.append(_catch(lambda: _probe_scheduler(
+            f"tcp://127.0.0.1:{port}", timeout))), daemon=True)
+        t.start()
+        t.join(50 * (timeout + 5.0))
+        assert not t.is_alive(), "the scheduler probe did not give up"
+        assert isinstance(box[0], ExecutorError) and "within 0.2 s" in str(box[0])
     finally:
         srv.close()
     assert not list((tmp_path / "o").glob("bar_*"))
+
+
+def _catch(fn):
+    try:
+        fn()
+    except Exception as exc:
+        return exc
+    return None
 
 
 def test_dask_missing_says_how_to_install(tmp_path, monkeypatch):

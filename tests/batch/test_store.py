@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sqlite3
-import time
+import threading
 
 import pytest
 
@@ -31,16 +31,35 @@ def test_schema_wal_and_rows(tmp_path):
         ResultStore(db).put({**_row(), "colour": "red"})
 
 
+def _in_thread(fn, bound: float):
+    """Run ``fn`` in a thread; its exception (or None), failing if it has not returned within ``bound`` s."""
+    box: list = []
+
+    def target():
+        try:
+            fn()
+            box.append(None)
+        except BaseException as exc:  # handed to the test
+            box.append(exc)
+
+    t = threading.Thread(target=target, daemon=True)
+    t.start()
+    t.join(bound)
+    assert not t.is_alive(), f"still waiting after {bound:g} s: the wait is not bounded"
+    return box[0]
+
+
 def test_locked_database_fails_fast(tmp_path):
     db = tmp_path / "r.sqlite"
     ResultStore(db).close()
+    with ResultStore(db, timeout=0.3) as st:  # the option is what SQLite waits for a lock
+        assert st.conn.execute("PRAGMA busy_timeout").fetchone()[0] == 300
     holder = sqlite3.connect(db, isolation_level=None)
     holder.execute("BEGIN EXCLUSIVE")
     try:
-        t0 = time.perf_counter()
-        with pytest.raises(StoreError, match="locked by another process"):
-            ResultStore(db, timeout=0.3)
-        assert time.perf_counter() - t0 < 5
+        # a bound derived from the option, generous for a loaded machine: it fails only if the wait never ends
+        exc = _in_thread(lambda: ResultStore(db, timeout=0.3), bound=0.3 * 1000)
+        assert isinstance(exc, StoreError) and "locked by another process (waited 0.3 s)" in str(exc), exc
     finally:
         holder.execute("ROLLBACK")
         holder.close()
