@@ -198,15 +198,17 @@ class ResultStore:
                     if tables and "meta" not in tables:
                         raise StoreError(f"{self.path}: is an SQLite file but not a singval results database "
                                          f"(tables {', '.join(sorted(tables))}); give another --db")
+                    row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() \
+                        if "meta" in tables else None
+                    version = self._version(row)
+                    if version is not None and version > SCHEMA_VERSION:
+                        self._check_version(version)  # before anything is written: a newer file stays as it is
                     for stmt in _SCHEMA:
                         conn.execute(stmt)
-                    row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
                     if row is None:
                         conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
                         conn.execute("INSERT OR IGNORE INTO meta VALUES ('created', ?)", (_now(),))
                         version = SCHEMA_VERSION
-                    else:
-                        version = int(row[0])
                     conn.execute("COMMIT")
                 except BaseException:
                     conn.execute("ROLLBACK")
@@ -215,13 +217,11 @@ class ResultStore:
                 tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
                 row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() \
                     if "meta" in tables else None
-                version = int(row[0]) if row else None
+                version = self._version(row)
             if version is None:
                 raise StoreError(f"{self.path}: is an SQLite file but not a singval results database (no schema "
                                  "version); give another --db")
-            if version > SCHEMA_VERSION:
-                raise StoreError(f"{self.path}: was written by a newer singval (schema {version}, this one reads "
-                                 f"{SCHEMA_VERSION}); upgrade singval or use another --db")
+            self._check_version(version)
         except sqlite3.Error as exc:
             self._close_quietly(locals().get("conn"))
             raise self._explain(exc) from None
@@ -229,6 +229,20 @@ class ResultStore:
             self._close_quietly(locals().get("conn"))
             raise
         self._conn = conn
+
+    def _version(self, row: Any) -> int | None:
+        if row is None:
+            return None
+        try:
+            return int(row[0])
+        except (TypeError, ValueError):
+            raise StoreError(f"{self.path}: is not a singval results database (schema version {row[0]!r}); give "
+                             "another --db") from None
+
+    def _check_version(self, version: int) -> None:
+        if version > SCHEMA_VERSION:
+            raise StoreError(f"{self.path}: was written by a newer singval (schema {version}, this one reads "
+                             f"{SCHEMA_VERSION}); upgrade singval or use another --db (the file is left as it is)")
 
     @staticmethod
     def _close_quietly(conn: sqlite3.Connection | None) -> None:
