@@ -53,6 +53,11 @@ def app_names() -> list[str]:
     return [typing.get_args(m.model_fields["app"].annotation)[0] for m in APP_MODELS]
 
 
+def _one_line(text: str) -> str:
+    """``text`` with line breaks and other control characters escaped (messages stay one line)."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def _error(message: str, problems: list[str] | None = None) -> ConfigError:
     exc = ConfigError(message)
     exc.problems = problems or [message]  # type: ignore[attr-defined]
@@ -74,8 +79,12 @@ def _line_map(text: str, source: str) -> dict[PathKey, int]:
         if isinstance(node, yaml.MappingNode):
             seen: dict[Any, int] = {}
             for knode, vnode in node.value:
-                key = knode.value
                 line = knode.start_mark.line + 1
+                if not isinstance(knode, yaml.ScalarNode):
+                    dotted = ".".join(map(str, path)) or "(top level)"
+                    raise _error(f"{source}:{line}: {dotted}: a key must be a plain name, not a "
+                                 f"{'list' if isinstance(knode, yaml.SequenceNode) else 'mapping'}; write key: value")
+                key = knode.value
                 if key in seen and key != "<<":
                     dotted = ".".join(map(str, path + (key,)))
                     raise _error(f"{source}:{line}: {dotted}: duplicate key (first given on line {seen[key]}); "
@@ -156,10 +165,10 @@ def apply_overrides(data: dict, overrides: Iterable[Override | str], source: str
             where = ".".join(map(str, ov.path[:depth])) or "the top level"
             if isinstance(cur, list):
                 if not isinstance(part, int):
-                    raise _error(f"{source}: --set {ov.text}: {where} is a list; index it with a number, "
+                    raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is a list; index it with a number, "
                                  f"e.g. {where}.0")
                 if not -len(cur) <= part <= len(cur):
-                    raise _error(f"{source}: --set {ov.text}: index {part} is out of range; {where} has "
+                    raise _error(f"{source}: --set {_one_line(ov.text)}: index {part} is out of range; {where} has "
                                  f"{len(cur)} item(s) (use {len(cur)} to append)")
                 if part == len(cur):
                     cur.append({} if not last else None)
@@ -171,7 +180,7 @@ def apply_overrides(data: dict, overrides: Iterable[Override | str], source: str
                     cur = cur[part]
             elif isinstance(cur, dict):
                 if isinstance(part, int):
-                    raise _error(f"{source}: --set {ov.text}: {where} is a mapping, not a list; "
+                    raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is a mapping, not a list; "
                                  f"{part} is not one of its keys")
                 if last:
                     cur[part] = ov.value
@@ -180,7 +189,7 @@ def apply_overrides(data: dict, overrides: Iterable[Override | str], source: str
                         cur[part] = {}
                     cur = cur[part]
             else:
-                raise _error(f"{source}: --set {ov.text}: {where} is the value {cur!r}, which has no key {part!r}")
+                raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is the value {cur!r}, which has no key {part!r}")
     return out
 
 
@@ -341,7 +350,7 @@ def parse_config(text: str, *, source: str = "<config>", base_dir: str | Path = 
         if not isinstance(data, dict):
             raise _error(f"{source}:1: the file must hold a mapping of keys; got {type(data).__name__}")
         data = apply_overrides(data, ovs, source=source)
-    overridden = {o.path: o.text for o in ovs}
+    overridden = {o.path: _one_line(o.text) for o in ovs}
     cfg = _validate(data, source=source, lines=lines, base_dir=Path(base_dir), overridden=overridden)
     if cfg.name is None and default_name is not None:
         cfg = cfg.model_copy(update={"name": default_name})
