@@ -189,7 +189,8 @@ def apply_overrides(data: dict, overrides: Iterable[Override | str], source: str
                         cur[part] = {}
                     cur = cur[part]
             else:
-                raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is the value {cur!r}, which has no key {part!r}")
+                raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is the value {cur!r}, which has no "
+                             f"key {part!r}")
     return out
 
 
