@@ -222,7 +222,7 @@ def reused_grid(C: np.ndarray, W: np.ndarray, n: int, step_tol: float = 1e-6, ma
     rebuilds its Rewriter, hence recompiles, on every call). Cells are warm-started from the
     previous cell. Returns the grid and the total number of convex solves.
     """
-    from singval.iterate import Rewriter
+    from singval.lowering import Rewriter
     from singval.solvers import get_backend, preset_options
 
     k = 4

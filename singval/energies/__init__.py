@@ -6,8 +6,8 @@ the Hessian is available to structure-exploiting backends.
 """
 
 from singval.energies.conformal import l1cm, lscm
-from singval.energies.quadratic import aaap, arap, dirichlet, positional
+from singval.energies.quadratic import aaap, arap, dirichlet, distance_to, positional
 
 ENERGIES = {"arap": arap, "aaap": aaap, "dirichlet": dirichlet, "lscm": lscm, "l1cm": l1cm}
 
-__all__ = ["arap", "aaap", "dirichlet", "positional", "lscm", "l1cm", "ENERGIES"]
+__all__ = ["arap", "aaap", "dirichlet", "positional", "distance_to", "lscm", "l1cm", "ENERGIES"]

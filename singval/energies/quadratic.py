@@ -1,4 +1,4 @@
-"""Quadratic energies: ARAP (with anchored rotations), AAAP, Dirichlet, soft positions."""
+"""Quadratic energies: ARAP (anchored rotations), AAAP, Dirichlet, soft positions, distance to given differentials."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from singval.atoms.anchor import Anchor
 from singval.maps import SimplicialMap
 from singval.structure import QuadraticInX, tag
 
-__all__ = ["dirichlet", "arap", "aaap", "positional"]
+__all__ = ["dirichlet", "arap", "aaap", "positional", "distance_to"]
 
 
 def _quad(x: cp.Variable, H) -> cp.Expression:
@@ -110,3 +110,25 @@ def _scatter(n: int, cols: np.ndarray, values: np.ndarray) -> np.ndarray:
     out = np.zeros(n)
     np.add.at(out, cols, values)
     return out
+
+
+def distance_to(fmap: SimplicialMap, A_ref: ArrayLike) -> cp.Expression:
+    """``Σ_j |t_j| ||A_j - A_ref_j||_F²`` as a tagged quadratic in the map's unknowns.
+
+    Parameters
+    ----------
+    fmap : SimplicialMap
+    A_ref : ndarray, shape (m, d, d)
+        Reference differentials (e.g. of the harmonic map).
+
+    Returns
+    -------
+    cvxpy.Expression, shape ()
+    """
+    w = fmap.volume_weights
+    a = np.asarray(A_ref, dtype=float).ravel()
+    g = -2.0 * (fmap.D.T @ (w * a))
+    c = float(np.sum(w * a * a))
+    H = fmap.dirichlet_hessian
+    expr = cp.quad_form(fmap.x, H, assume_PSD=True) + g @ fmap.x + c
+    return tag(cp.sum(expr), QuadraticInX(fmap.x, H, g=lambda: g, c=lambda: c, name="distance"))

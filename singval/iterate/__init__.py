@@ -2,6 +2,6 @@
 
 from singval.iterate.loop import solve
 from singval.iterate.result import AtomCertificate, IterationRecord, Result
-from singval.iterate.rewrite import Rewriter, problem_anchors
+from singval.lowering.rewrite import Rewriter, problem_anchors
 
 __all__ = ["solve", "Result", "IterationRecord", "AtomCertificate", "Rewriter", "problem_anchors"]

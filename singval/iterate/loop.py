@@ -13,7 +13,7 @@ import numpy as np
 from singval.atoms.sigma_min import SigmaMin
 from singval.errors import InfeasibleError, SingvalError, SolverError
 from singval.iterate.result import AtomCertificate, IterationRecord, Result
-from singval.iterate.rewrite import AnchorMode, Rewriter
+from singval.lowering.rewrite import AnchorMode, Rewriter
 from singval.rotations import project_to_rotations
 from singval.solvers.base import Session, StepInfo
 from singval.solvers.presets import loop_tolerance, preset_options

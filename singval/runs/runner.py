@@ -13,6 +13,7 @@ import time
 import traceback
 from collections.abc import Iterable
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -145,10 +146,8 @@ def _versions() -> dict:
 
     out = {"singval": singval.__version__, "python": platform.python_version(), "numpy": numpy.__version__}
     try:
-        import cvxpy
-
-        out["cvxpy"] = cvxpy.__version__
-    except ImportError as exc:
+        out["cvxpy"] = metadata.version("cvxpy")  # the version only: runs do not import the maths
+    except metadata.PackageNotFoundError as exc:
         log.debug("cvxpy version unknown: %s", exc)
     return out
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from singval.iterate.rewrite import Rewriter
+    from singval.lowering.rewrite import Rewriter
 
 __all__ = ["Backend", "Session", "StepInfo"]
 

@@ -10,7 +10,7 @@ import cvxpy as cp
 import numpy as np
 
 from singval.errors import SolverError
-from singval.iterate.rewrite import Rewriter
+from singval.lowering.rewrite import Rewriter
 from singval.solvers.base import Backend, Session, StepInfo
 
 __all__ = ["CvxpyBackend", "CvxpySession", "sdp_capable_cvxpy_solvers"]

@@ -89,6 +89,15 @@ class IcpResult:
     k_max: float
     params: dict = field(default_factory=dict)
     total_time: float = 0.0
+    _face_tets: NDArray[np.int64] | None = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def face_tets(self) -> NDArray[np.int64]:
+        """The tet of the rest mesh ``map.V`` holding each source triangle's rest centroid, shape (ks,) (cached)."""
+        if self._face_tets is None:
+            SV, SF = self.source
+            self._face_tets = embed(self.map.V, self.map.T, SV[SF].mean(axis=1)).tets
+        return self._face_tets
 
     @property
     def certified(self) -> bool:

@@ -10,44 +10,60 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from singval.apps.nonrigid_icp.enclosing import embed
-from singval.apps.nonrigid_icp.measures import isometric_distortion
+from singval.apps.nonrigid_icp.measures import IsometricDistortion, isometric_distortion
 
-if TYPE_CHECKING:
-    from singval.apps.nonrigid_icp.api import IcpResult
-
-__all__ = ["face_distortion", "render_registration", "render_sequence", "plot_distortion_summary"]
+__all__ = ["Registration", "face_distortion", "render_registration", "render_sequence", "plot_distortion_summary"]
 
 
-def face_distortion(result: IcpResult, U: NDArray | None = None) -> NDArray[np.float64]:
+class Registration(Protocol):
+    """What the pictures read of a registration (:class:`~singval.apps.nonrigid_icp.api.IcpResult` has it).
+
+    A protocol rather than an import of ``api``, which imports this module for ``IcpResult.render``.
+    """
+
+    method: str
+    source: tuple[NDArray[np.float64], NDArray[np.int64]]
+    target: tuple[NDArray[np.float64], NDArray[np.int64]]
+    deformed: NDArray[np.float64]
+    map: Any  # MapResult: V (n, 3), T (m, 4), U (n, 3)
+    distortion: IsometricDistortion
+    history: list[dict]
+    sequence: list[NDArray[np.float64]]
+    map_sequence: list[NDArray[np.float64]]
+    k_max: float
+
+    @property
+    def face_tets(self) -> NDArray[np.int64]:
+        """The tet of the rest mesh holding each source triangle's centroid, shape (ks,)."""
+        ...
+
+
+def face_distortion(result: Registration, U: NDArray | None = None) -> NDArray[np.float64]:
     """Isometric distortion per source triangle (of the tet holding its rest centroid), shape (ks,).
 
     Parameters
     ----------
-    result : IcpResult
+    result : Registration (an IcpResult)
     U : ndarray, shape (n, 3), optional
         A map of M (default the final one).
     """
-    SV, SF = result.source
-    if not hasattr(result, "_face_tets"):
-        result._face_tets = embed(result.map.V, result.map.T, SV[SF].mean(axis=1)).tets  # type: ignore[attr-defined]
     per = isometric_distortion(result.map.V, result.map.T, result.map.U if U is None else U).per_element
-    return per[result._face_tets]  # type: ignore[attr-defined]
+    return per[result.face_tets]
 
 
-def render_registration(result: IcpResult, path: str | os.PathLike, *, clim: tuple[float, float] | None = None,
+def render_registration(result: Registration, path: str | os.PathLike, *, clim: tuple[float, float] | None = None,
                         show_volume: bool = True, title: str | None = None,
                         window_size: tuple[int, int] | None = None) -> Path:
     """Source S, deformed source Φ(S) and target T side by side (paper Figures 5 and 7).
 
     Parameters
     ----------
-    result : IcpResult
+    result : Registration (an IcpResult)
     path : str or PathLike
         PNG to write.
     clim : (float, float), optional
@@ -81,14 +97,14 @@ def render_registration(result: IcpResult, path: str | os.PathLike, *, clim: tup
                            titles=titles, window_size=window_size, show_edges=False, bound=result.k_max, floor=1.0)
 
 
-def render_sequence(result: IcpResult, path: str | os.PathLike, *, steps: int = 5,
+def render_sequence(result: Registration, path: str | os.PathLike, *, steps: int = 5,
                     clim: tuple[float, float] | None = None, with_target: bool = True,
                     window_size: tuple[int, int] | None = None) -> Path:
     """The deformation sequence ``Φ⁽ⁿ⁾(S)`` towards the target (paper Figure 9), one row.
 
     Parameters
     ----------
-    result : IcpResult
+    result : Registration (an IcpResult)
     path : str or PathLike
     steps : int
         Panels of the sequence (evenly spaced over the history, first and last included).

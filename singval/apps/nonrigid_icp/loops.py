@@ -179,7 +179,7 @@ def bsi_loop(ws: Workspace, *, k_max: float, delta: float, n_iterations: int, in
         records: list = []
         with warnings.catch_warnings():
             # bsi's `s * inv_pos(k)` makes the problem non-DPP; harmless here, since constant anchors
-            # are recompiled every solve anyway (singval/iterate/rewrite.py)
+            # are recompiled every solve anyway (singval/lowering/rewrite.py)
             warnings.filterwarnings("ignore", message="You are solving a parameterized problem that is not DPP")
             res = solve(problem, solver=solver, max_iters=inner_iterations, tolerance=tolerance,
                         solver_options=solver_options, callback=records.append)

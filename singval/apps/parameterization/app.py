@@ -33,11 +33,10 @@ from singval.apps.parameterization.cube import FACE_NAMES, CubeBoundary, face_no
 from singval.apps.parameterization.prepare import Prepared, initial_map, prepare
 from singval.apps.result import BOUND_VIOLATED, CERTIFIED, MapResult
 from singval.constraints import bcd, fix_coordinates
-from singval.energies import dirichlet
+from singval.energies import dirichlet, distance_to
 from singval.errors import BoundError, InfeasibleError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
-from singval.structure import QuadraticInX, tag
 
 __all__ = ["Prepared", "distance_to", "feasible_start", "initial_map", "parameterize", "prepare", "timing_summary"]
 
@@ -45,28 +44,6 @@ log = logging.getLogger("singval.parameterization")
 
 #: Relative tightening of bcd(k) inside SINGVAL_ADMM (its ``margin`` option) used by :func:`parameterize`.
 ADMM_MARGIN = 1e-3
-
-
-def distance_to(fmap: SimplicialMap, A_ref: NDArray[np.float64]) -> cp.Expression:
-    """``Σ_j |t_j| ||A_j - A_ref_j||_F²`` as a tagged quadratic in the map's unknowns.
-
-    Parameters
-    ----------
-    fmap : SimplicialMap
-    A_ref : ndarray, shape (m, d, d)
-        Reference differentials (e.g. of the harmonic map).
-
-    Returns
-    -------
-    cvxpy.Expression, shape ()
-    """
-    w = fmap.volume_weights
-    a = np.asarray(A_ref, dtype=float).ravel()
-    g = -2.0 * (fmap.D.T @ (w * a))
-    c = float(np.sum(w * a * a))
-    H = fmap.dirichlet_hessian
-    expr = cp.quad_form(fmap.x, H, assume_PSD=True) + g @ fmap.x + c
-    return tag(cp.sum(expr), QuadraticInX(fmap.x, H, g=lambda: g, c=lambda: c, name="distance"))
 
 
 def timing_summary(rows: list[dict]) -> dict:

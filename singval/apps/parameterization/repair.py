@@ -29,6 +29,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from singval.constraints import bcd, fix_coordinates, positions
+from singval.energies import distance_to
 from singval.errors import InfeasibleError, SolverError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
@@ -99,12 +100,6 @@ def _grow(T: NDArray[np.int64], seed: NDArray[np.bool_], rings: int, n: int) -> 
         verts[np.unique(T[sel])] = 1.0
         sel = (inc @ verts) > 0
     return sel
-
-
-def _distance(fmap: SimplicialMap, A_ref: NDArray[np.float64]) -> cp.Expression:
-    from singval.apps.parameterization.app import distance_to
-
-    return distance_to(fmap, A_ref)
 
 
 def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64], k: float,
@@ -202,7 +197,7 @@ def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tup
             cons += positions(fmap, local[interface], U[interface])
         if keep.any():
             cons += fix_coordinates(fmap, local[fv[keep]], fa[keep], fval[keep])
-        prob = cp.Problem(cp.Minimize(_distance(fmap, fmap.differentials())), cons)
+        prob = cp.Problem(cp.Minimize(distance_to(fmap, fmap.differentials())), cons)
         info["region_tets"].append(int(region.sum()))
         log.info("repair (k %.4g): %d violating tets, region of %d tets (%d rings)", k, int(bad.sum()),
                  int(region.sum()), r)

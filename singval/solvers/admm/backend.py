@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from importlib import metadata
 
-from singval.iterate.rewrite import Rewriter
+from singval.lowering.rewrite import Rewriter
 from singval.solvers.admm.extract import extract
 from singval.solvers.admm.phase1 import AdmmPhase1
 from singval.solvers.admm.solver import AdmmOptions, AdmmSolver

@@ -89,32 +89,38 @@ class Rewriter:
 
     # ------------------------------------------------------------------ scan
     def _collect(self) -> None:
-        seen_atoms: set[int] = set()
-        seen_anchors: set[int] = set()
+        self._scan()
+        self._check_anchors()
+        self._check_parameters()
+
+    def _scan(self) -> None:
+        """Every atom and anchor of the problem, in order of first appearance; constants checked finite."""
+        seen: set[int] = set()
         stack: list[object] = [self.problem.objective, *self.problem.constraints]
-        visited: set[int] = set()
         while stack:
             node = stack.pop()
-            if id(node) in visited:
+            if id(node) in seen:
                 continue
-            visited.add(id(node))
-            if isinstance(node, (SigmaMax, SigmaMin)) and id(node) not in seen_atoms:
-                seen_atoms.add(id(node))
+            seen.add(id(node))
+            if isinstance(node, (SigmaMax, SigmaMin)):
                 self.atoms.append(node)
                 if isinstance(node, SigmaMin):
                     stack.append(node.anchor)
-            if isinstance(node, Anchor) and id(node) not in seen_anchors:
-                seen_anchors.add(id(node))
+            if isinstance(node, Anchor):
                 self.anchors.append(node)
             elif isinstance(node, cp.Constant):
                 _check_finite_constant(node)
             stack.extend(getattr(node, "args", []))
+
+    def _check_anchors(self) -> None:
         for anchor in self.anchors:
             if anchor.expr is None:
                 raise ShapeError(
                     f"Anchor {anchor.name()} is used in the problem but anchors no expression; "
                     "create it with Anchor(expr=A) or pass it to sigma_min(A, anchor=...)."
                 )
+
+    def _check_parameters(self) -> None:
         for param in self.problem.parameters():
             if isinstance(param, Anchor):
                 continue
@@ -190,7 +196,7 @@ class Rewriter:
                 out = self._expand_max(node, new_args[0], extra)
             elif isinstance(node, SigmaMin):
                 out = self._expand_min(node, new_args[0], extra, phase1)
-            elif all(n is o for n, o in zip(new_args, node.args)):
+            elif all(n is o for n, o in zip(new_args, node.args, strict=True)):
                 out = node
             else:
                 out = node.copy(new_args)
