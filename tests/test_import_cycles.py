@@ -15,14 +15,9 @@ def _describe(g: dict[str, dict[str, int]], comp: list[str]) -> str:
     return " <-> ".join(comp) + "\n" + "\n".join(edges)
 
 
-#: the one cycle left until the loop delegates phase-I by the backend's declared capabilities
-#: (SINGVAL_ADMM's session looks Clarabel up in the registry, which imports SINGVAL_ADMM)
-KNOWN = [["singval.solvers.admm", "singval.solvers.admm.backend", "singval.solvers.registry"]]
-
-
 def test_no_import_cycles():
     g = graph()
-    found = [c for c in cycles(g) if c not in KNOWN]
+    found = cycles(g)
     assert not found, "import cycles:\n" + "\n".join(_describe(g, c) for c in found)
 
 

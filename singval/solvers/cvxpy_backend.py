@@ -11,9 +11,13 @@ import numpy as np
 
 from singval.errors import SolverError
 from singval.lowering.rewrite import Rewriter
-from singval.solvers.base import Backend, Session, StepInfo
+from singval.solvers.base import Backend, Capabilities, Session, StepInfo
 
 __all__ = ["CvxpyBackend", "CvxpySession", "sdp_capable_cvxpy_solvers"]
+
+#: CVXPY solvers that are first-order methods (accurate to about their eps) and that take a warm start
+_FIRST_ORDER = {"SCS"}
+_WARM_START = {"SCS"}
 
 _DIST_NAMES = {"SCS": "scs", "CLARABEL": "clarabel", "MOSEK": "Mosek", "CVXOPT": "cvxopt", "SDPA": "sdpa-python",
                "COPT": "coptpy", "SCIP": "PySCIPOpt"}
@@ -85,6 +89,8 @@ class CvxpyBackend(Backend):
 
     def __init__(self, name: str) -> None:
         self.name = name.upper()
+        self.capabilities = Capabilities(phase1=True, warm_start=self.name in _WARM_START,
+                                         first_order=self.name in _FIRST_ORDER)
 
     def version(self) -> str:
         dist = _DIST_NAMES.get(self.name, self.name.lower())

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 from functools import cache
+from typing import TYPE_CHECKING
 
 from singval.errors import SolverError
 from singval.solvers.base import Backend
 from singval.solvers.cvxpy_backend import CvxpyBackend, sdp_capable_cvxpy_solvers
 
+if TYPE_CHECKING:
+    import cvxpy as cp
+
 __all__ = ["register_backend", "get_backend", "usable_solvers", "unusable_solvers", "solver_version",
-           "default_solver"]
+           "default_solver", "default_solver_for"]
 
 _BACKENDS: dict[str, Backend] = {}
 
@@ -95,3 +99,9 @@ def default_solver(n_cones: int, admm_ok: bool = False) -> str:
         if name in usable:
             return name
     raise SolverError("No usable SDP solver is installed; install scs or clarabel (pip install scs clarabel).")
+
+
+def default_solver_for(problem: cp.Problem, n_cones: int) -> str:
+    """:func:`default_solver` for ``problem``: SINGVAL_ADMM counts when its backend ``supports`` the problem."""
+    admm = _known().get("SINGVAL_ADMM")
+    return default_solver(n_cones, admm_ok=admm is not None and admm.supports(problem))

@@ -153,7 +153,7 @@ def test_an_inaccurate_point_that_breaks_the_bounds_is_not_accepted(monkeypatch)
 def test_phase1_resumes_when_the_main_problem_is_still_infeasible(monkeypatch):
     """A slack target so loose that phase-I stops after one solve (slack > 0): the main problem is still
     infeasible there, so the loop carries on with phase-I instead of giving up."""
-    import singval.iterate.loop as loop_mod
+    import singval.iterate.phase1 as phase1_mod
 
     # two columns fixed: phase-I's first anchors leave the main problem infeasible
     prob, X, T = infeasible_start_problem(6, fixed=2, bound=1.4)
@@ -164,7 +164,7 @@ def test_phase1_resumes_when_the_main_problem_is_still_infeasible(monkeypatch):
     assert sv.certify(X.value, sigma_min=1.4, orientation=True).ok
     assert res.objective == pytest.approx(0.0, abs=1e-4)
 
-    monkeypatch.setattr(loop_mod, "PHASE1_RESUMES", 0)
+    monkeypatch.setattr(phase1_mod, "PHASE1_RESUMES", 0)
     prob, X, T = infeasible_start_problem(6, fixed=2, bound=1.4)
     with pytest.raises(InfeasibleError, match="after phase-I reached total slack"):
         sv.solve(prob, solver="CLARABEL", phase1_tol=1e6)

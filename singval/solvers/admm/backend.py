@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 from importlib import metadata
+from typing import TYPE_CHECKING
 
+from singval.errors import SolverError
 from singval.lowering.rewrite import Rewriter
 from singval.solvers.admm.extract import extract
 from singval.solvers.admm.phase1 import AdmmPhase1
 from singval.solvers.admm.solver import AdmmOptions, AdmmSolver
-from singval.solvers.base import Backend, Session, StepInfo
+from singval.solvers.base import Backend, Capabilities, Session, StepInfo
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 __all__ = ["AdmmBackend", "AdmmSession", "NAME"]
 
@@ -28,19 +33,18 @@ class AdmmSession(Session):
 
     Phase-I (slacks on the σmin LMIs) runs in the ADMM too (:mod:`.phase1`) when ``phase1_solver`` is
     ``"auto"`` (the default; Clarabel for eqc and below ``phase1_min_elements`` elements, default
-    :data:`PHASE1_ADMM_MIN_ELEMENTS`) or ``"SINGVAL_ADMM"``; any other name sends phase-I through CVXPY
-    to that conic solver. ``phase1_admm_iters``: ADMM iterations per phase-I solve.
+    :data:`PHASE1_ADMM_MIN_ELEMENTS`) or ``"SINGVAL_ADMM"``; otherwise :meth:`phase1_solver` names the
+    conic solver (Clarabel, or the one given) and the loop solves phase-I with it through CVXPY.
+    ``phase1_admm_iters``: ADMM iterations per phase-I solve.
     """
 
     def __init__(self, rewriter: Rewriter, options: dict, *, verbose: bool = False) -> None:
         opts = dict(options)
         self.phase1_min_elements = int(opts.pop("phase1_min_elements", PHASE1_ADMM_MIN_ELEMENTS))
-        self.phase1_solver = str(opts.pop("phase1_solver", "auto")).upper()
+        self.phase1_choice = str(opts.pop("phase1_solver", "auto")).upper()
         self.phase1_admm_iters = int(opts.pop("phase1_admm_iters", 1500))
         unknown = set(opts) - _OPTION_NAMES
         if unknown:
-            from singval.errors import SolverError
-
             raise SolverError(f"Unknown SINGVAL_ADMM option(s) {sorted(unknown)}; known: "
                               f"{sorted(_OPTION_NAMES | _SESSION_OPTIONS)}.", solver=NAME)
         self.rewriter = rewriter
@@ -48,14 +52,19 @@ class AdmmSession(Session):
         self.options = AdmmOptions(**opts)
         self.admm = AdmmSolver(self.structure, self.options)
         self.verbose = verbose
-        self._fallback = None
         self._phase1: AdmmPhase1 | None = None
 
     def _phase1_in_admm(self) -> bool:
-        if self.phase1_solver == NAME:
+        if self.phase1_choice == NAME:
             return self.structure.bound.kind != "eqc"
-        return (self.phase1_solver == "AUTO" and self.structure.bound.kind != "eqc"
+        return (self.phase1_choice == "AUTO" and self.structure.bound.kind != "eqc"
                 and self.admm.m >= self.phase1_min_elements)
+
+    def phase1_solver(self) -> str | None:
+        """None when phase-I runs in the ADMM, else the conic solver the loop should solve it with."""
+        if self._phase1_in_admm():
+            return None
+        return "CLARABEL" if self.phase1_choice in ("AUTO", NAME) else self.phase1_choice
 
     def solve(self, phase1: bool = False) -> StepInfo:
         if phase1 and self._phase1_in_admm():
@@ -66,14 +75,8 @@ class AdmmSession(Session):
                             solver_time=stats["time"], iterations=stats["iterations"],
                             extra={k: stats[k] for k in ("primal_residual", "dual_residual", "rho", "violating")})
         if phase1:
-            if self._fallback is None:
-                from singval.solvers.presets import preset_options
-                from singval.solvers.registry import get_backend
-
-                backend = get_backend("CLARABEL" if self.phase1_solver in ("AUTO", NAME) else self.phase1_solver)
-                self._fallback = backend.session(self.rewriter, preset_options(backend.name, "default"),
-                                                 verbose=self.verbose)
-            return self._fallback.solve(phase1=True)
+            raise SolverError(f"This SINGVAL_ADMM session hands phase-I to {self.phase1_solver()} "
+                              "(Session.phase1_solver); the loop solves it there.", solver=NAME)
         stats = self.admm.solve()
         return StepInfo(status=stats["status"], objective=stats["objective"], solve_time=stats["time"],
                         solver_time=stats["time"], iterations=stats["iterations"],
@@ -84,6 +87,16 @@ class AdmmBackend(Backend):
     """Consensus ADMM on the tagged structure of singval's simplicial-map problems."""
 
     name = NAME
+    capabilities = Capabilities(phase1=True, warm_start=True, first_order=True, polish_solver="CLARABEL",
+                                rescue_solver="CLARABEL", gives_up_infeasible=True)
+
+    def supports(self, problem: cp.Problem) -> bool:
+        """Whether ``problem`` has the tagged structure the ADMM solves (:func:`~.extract.extract` succeeds)."""
+        try:
+            extract(problem)
+        except SolverError:
+            return False
+        return True
 
     def version(self) -> str:
         try:
