@@ -193,7 +193,7 @@ def bench_timing(rng, reps: int) -> list[str]:
     base = rot.karcher_mean(R, n_links=5)
     for solver, tol, mode in (("CLARABEL", "default", "constant"), ("CLARABEL", "default", "parameter"),
                               ("SCS", "default", "constant"), ("SCS", "high", "constant")):
-        sols = [rot.karcher_mean(R, n_links=5, solver=solver, tolerance=tol, anchor_mode=mode, return_result=True)
+        sols = [rot.karcher_mean(R, n_links=5, solver=solver, preset=tol, anchor_mode=mode, return_result=True)
                 for _ in range(reps)]
         t = [s.time for s in sols]
         s = sols[int(np.argsort(t)[len(t) // 2])]

@@ -13,8 +13,8 @@ Levers:
 
 1. warm start across re-anchoring iterations (``warm_start=True`` / ``False``);
 2. tolerance schedule, emulated from the public API (``solve`` has no schedule option):
-   ``tolerance="low"`` for 3 iterations, then a new ``SimplicialMap`` at the result and
-   ``tolerance="default"`` for 1 or 2 more; against ``default`` and ``high`` throughout;
+   ``preset="low"`` for 3 iterations, then a new ``SimplicialMap`` at the result and
+   ``preset="default"`` for 1 or 2 more; against ``default`` and ``high`` throughout;
 3. SCS settings through ``solver_options`` (scs 3.x names: ``acceleration_lookback``, ``scale``,
    ``adaptive_scale``, ``normalize``; plus ``linear_solver``);
 4. rebuild vs reuse of the anchor-independent parts: the measured share of rewrite + compile
@@ -154,7 +154,7 @@ def run_variant(key: str, u0_path: str, budget: float) -> dict:
             stopped = time.perf_counter() - t0 > budget  # CPU budget of this machine: stop after this iteration
             return stopped
 
-        res = sv.solve(prob, solver=spec["solver"], max_iters=n, tol=0.0, tolerance=tolerance,
+        res = sv.solve(prob, solver=spec["solver"], max_iters=n, tol=0.0, preset=tolerance,
                        warm_start=spec["warm_start"], solver_options=dict(spec["opts"]), callback=callback,
                        anchor_mode=spec["anchor_mode"])
         results.append(res)

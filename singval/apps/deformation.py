@@ -19,6 +19,7 @@ from singval.energies import ENERGIES, positional
 from singval.errors import BoundError, SingvalError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
+from singval.solvers.presets import resolve_preset
 
 __all__ = ["deform", "ENERGY_NAMES", "CONSTRAINT_NAMES"]
 
@@ -60,7 +61,7 @@ def _as_specs(constraint, k) -> list[tuple[str, float]]:
 
 
 def initial_map(V, T, idx, tgt, init: Init | ArrayLike, *, solver, log: IterationLog | None,
-                max_iters: int = 30, tolerance: str = "default") -> np.ndarray:
+                max_iters: int = 30, preset: str = "default") -> np.ndarray:
     """The starting map: rest positions, unconstrained AAAP (one sparse solve), or unconstrained ARAP
     started from AAAP's frames (the paper's initialisation chain, ``paper/setups.md``)."""
     V = np.asarray(V, dtype=float)
@@ -88,7 +89,7 @@ def initial_map(V, T, idx, tgt, init: Init | ArrayLike, *, solver, log: Iteratio
     fmap.set(U)
     prob = cp.Problem(cp.Minimize(_energy(fmap, "arap")), positions(fmap, idx, tgt) if len(idx) else [])
     sub = IterationLog(fmap, log.progress if log is not None else None, phase="init-arap")
-    solve(prob, solver=solver, max_iters=max_iters, tolerance=tolerance, callback=sub)
+    solve(prob, solver=solver, max_iters=max_iters, preset=preset, callback=sub)
     if log is not None:
         log.rows.extend(sub.rows)
     return fmap.U
@@ -108,10 +109,11 @@ def deform(
     solver_options: dict | None = None,
     max_iters: int = 50,
     tol: float | None = None,
-    tolerance: str = "default",
+    preset: str = "default",
     phase1: str = "auto",
     rtol: float = 1e-4,
     progress: Callable[[dict], None] | None = None,
+    tolerance: str | None = None,
 ) -> MapResult:
     """Deform a mesh: minimise ``energy`` subject to handles and a singular-value ``constraint``.
 
@@ -130,8 +132,10 @@ def deform(
         Starting map; the anchors start at its polar rotations.
     soft_handles : float, optional
         Weight of a positional energy replacing the hard handle constraints.
-    solver, solver_options, max_iters, tol, tolerance, phase1
+    solver, solver_options, max_iters, tol, preset, phase1
         Passed to :func:`singval.solve`.
+    tolerance : str, optional
+        Deprecated name of ``preset``.
     rtol : float
         Relative tolerance of the certificate.
     progress : callable, optional
@@ -144,13 +148,14 @@ def deform(
         (SVD, within ``rtol``) with no flipped element, else ``"bound_violated"``.
     """
     t_start = time.perf_counter()
+    preset = resolve_preset(preset, tolerance, "deform")
     V = np.asarray(V, dtype=float)
     T = np.asarray(T, dtype=np.int64)
     n, d = V.shape
     idx, tgt = stack_handles(handles, n, d)
     fmap0 = SimplicialMap(V, T)
     log = IterationLog(fmap0, progress)
-    U0 = initial_map(V, T, idx, tgt, init, solver=solver, log=log, tolerance=tolerance)
+    U0 = initial_map(V, T, idx, tgt, init, solver=solver, log=log, preset=preset)
     fmap = SimplicialMap(V, T, U0=U0)
     log.fmap = fmap
     objective = _energy(fmap, energy)
@@ -162,7 +167,7 @@ def deform(
         else:
             cons = cons + positions(fmap, idx, tgt)
     prob = cp.Problem(cp.Minimize(objective), cons)
-    res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance, phase1=phase1,
+    res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, preset=preset, phase1=phase1,
                 callback=log, solver_options=solver_options)
     cert = certify_map(fmap, specs, rtol=rtol)
     status = CERTIFIED if cert.ok and (not specs or cert.flips == 0) else BOUND_VIOLATED

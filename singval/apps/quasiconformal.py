@@ -20,6 +20,7 @@ from singval.energies import dirichlet
 from singval.errors import BoundError, InfeasibleError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
+from singval.solvers.presets import resolve_preset
 
 __all__ = ["extremal_quasiconformal"]
 
@@ -39,9 +40,10 @@ def extremal_quasiconformal(
     solver: str | None = None,
     solver_options: dict | None = None,
     tol: float | None = None,
-    tolerance: str = "default",
+    preset: str = "default",
     rtol: float = 1e-4,
     progress: Callable[[dict], None] | None = None,
+    tolerance: str | None = None,
 ) -> MapResult:
     """Minimise ``max_j σmax(A_j)/σmin(A_j)`` subject to the handles (paper eq. 15).
 
@@ -73,8 +75,8 @@ def extremal_quasiconformal(
         Stop when ``k`` decreases by at most this.
     max_outer : int
         Most ``k`` steps.
-    max_iters, solver, solver_options, tol, tolerance
-        Passed to :func:`singval.solve` for each ``k`` step.
+    max_iters, solver, solver_options, tol, preset
+        Passed to :func:`singval.solve` for each ``k`` step (``tolerance``: deprecated name of ``preset``).
     energy_budget : float
         Allowed Dirichlet energy as a multiple (> 1) of the least one meeting the handles.
     early_reset : bool
@@ -97,6 +99,7 @@ def extremal_quasiconformal(
         No map with distortion below ``k0`` was found (``τ`` stayed >= 0).
     """
     t_start = time.perf_counter()
+    preset = resolve_preset(preset, tolerance, "extremal_quasiconformal")
     if not np.isfinite(k0) or k0 < 1:
         raise BoundError(f"eqc: k0 must be >= 1; got {k0}.")
     V = np.asarray(V, dtype=float)
@@ -104,7 +107,7 @@ def extremal_quasiconformal(
     n, d = V.shape
     idx, tgt = stack_handles(handles, n, d)
     log = IterationLog(SimplicialMap(V, T), progress)
-    U0 = initial_map(V, T, idx, tgt, init, solver=solver, log=log, tolerance=tolerance)
+    U0 = initial_map(V, T, idx, tgt, init, solver=solver, log=log, preset=preset)
     fmap = SimplicialMap(V, T, U0=U0)
     log.fmap = fmap
     if not energy_budget > 1:
@@ -129,7 +132,7 @@ def extremal_quasiconformal(
     for step in range(max_outer):
         k = float(prob_eqc.k.value)
         log.fixed = {"k": k, "outer": step}
-        res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance, callback=log,
+        res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, preset=preset, callback=log,
                     solver_options=solver_options)
         tau = float(prob_eqc.tau.value)
         tau_history.append(tau)

@@ -27,7 +27,7 @@ from singval.iterate.rescue import polish_solver, rescue_solver
 from singval.iterate.result import Result
 from singval.lowering.rewrite import AnchorMode, Rewriter
 from singval.solvers.base import Backend, Session
-from singval.solvers.presets import loop_tolerance, preset_options
+from singval.solvers.presets import loop_tolerance, preset_options, resolve_preset
 from singval.solvers.registry import default_solver_for, get_backend
 
 __all__ = ["solve", "PARAMETER_MODE_MAX_ANCHORS"]
@@ -50,7 +50,7 @@ def solve(
     phase1: Phase1Mode = "auto",
     phase1_max_iters: int = 50,
     phase1_tol: float | None = None,
-    tolerance: str = "default",
+    preset: str = "default",
     solver_options: dict | None = None,
     anchor_mode: Literal["auto"] | AnchorMode = "auto",
     objective_scale: float | Literal["auto"] = "auto",
@@ -58,6 +58,7 @@ def solve(
     polish: str | None = "auto",
     verbose: bool = False,
     callback: Callback | None = None,
+    tolerance: str | None = None,
 ) -> Result:
     """Solve a problem with singular-value atoms by re-anchoring (paper Algorithm 2).
 
@@ -86,7 +87,7 @@ def solve(
     phase1_tol : float, optional
         Phase-I succeeds when the slacks' sum is at most ``phase1_tol``
         (default: ``tol`` times the number of slack entries).
-    tolerance : {"default", "low", "high"}
+    preset : {"default", "low", "high"}
         Solver tolerance preset (:mod:`singval.solvers.presets`).
     solver_options : dict, optional
         Extra solver options (override the preset).
@@ -105,7 +106,7 @@ def solve(
     polish : str or None
         After the loop, one more iteration with this solver (``"CLARABEL"``, ``"SCS"``...) at its
         default preset from the final anchors, for an accurate last point; ``"auto"`` (default) polishes
-        with the backend's declared ``capabilities.polish_solver`` when ``tolerance="high"`` (SINGVAL_ADMM:
+        with the backend's declared ``capabilities.polish_solver`` when ``preset="high"`` (SINGVAL_ADMM:
         Clarabel). Recorded with phase ``"polish"``.
         An ``optimal_inaccurate`` iterate that breaks the bounds is never accepted: the loop goes back to
         the last point that met them and redoes that step with the polish solver, else the backend's
@@ -119,6 +120,8 @@ def solve(
         Called with each :class:`IterationRecord`; returning ``True`` after a main
         iteration stops the loop (status ``"stopped"``).
 
+    tolerance : str, optional
+        Deprecated name of ``preset`` (a ``DeprecationWarning``); ``tol`` is the loop's stopping tolerance.
     Returns
     -------
     Result
@@ -135,8 +138,9 @@ def solve(
         Unknown/unusable solver or solver failure on the first solve.
     """
     t_start = time.perf_counter()
+    preset = resolve_preset(preset, tolerance)
     _check_arguments(problem, phase1)
-    setup = _set_up(problem, solver, anchor_mode, objective_scale, tolerance, solver_options, tol)
+    setup = _set_up(problem, solver, anchor_mode, objective_scale, preset, solver_options, tol)
     tol = setup.tol
     if phase1_tol is None:
         n_slack = sum(int(np.prod(a.shape, dtype=int)) for a in setup.rewriter.atoms if isinstance(a, SigmaMin))
@@ -148,7 +152,7 @@ def solve(
         p1.run()
 
     caps = setup.backend.capabilities
-    polish_name = polish_solver(polish, caps, tolerance)
+    polish_name = polish_solver(polish, caps, preset)
     main = MainPhase(driver, p1, max_iters, rescue_solver(polish_name, caps, setup.name), caps.gives_up_infeasible)
     main.run()
     if polish_name is not None and not main.polished and main.good is not None \

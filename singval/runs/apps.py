@@ -117,7 +117,7 @@ def _check_solver_options(run_fn: Callable) -> Callable[..., None]:
 
 
 def _solver_kwargs(fn: Callable, cfg: RunConfigBase) -> dict:
-    kw: dict[str, Any] = {"solver": cfg.solver.name, "tolerance": cfg.solver.tolerance, "rtol": cfg.certify.rtol}
+    kw: dict[str, Any] = {"solver": cfg.solver.name, "preset": cfg.solver.tolerance, "rtol": cfg.certify.rtol}
     if cfg.solver.options and _accepts(fn, "solver_options"):
         kw["solver_options"] = dict(cfg.solver.options)
     return kw
@@ -246,7 +246,7 @@ def _check_rotation_app(cfg: RunConfigBase, source: str, lines: dict) -> None:
 
 def _rotation_loop_kwargs(cfg: RotationAppConfig, progress: Progress) -> dict:
     """Loop options for :func:`singval.solve` (only those the config sets) and a progress callback."""
-    kw: dict[str, Any] = {"max_iters": cfg.loop.max_iters, "tolerance": cfg.solver.tolerance}
+    kw: dict[str, Any] = {"max_iters": cfg.loop.max_iters, "preset": cfg.solver.tolerance}
     for key in ("tol", "step_tol"):
         if getattr(cfg.loop, key) is not None:
             kw[key] = getattr(cfg.loop, key)
@@ -385,7 +385,7 @@ def run_parameterization(cfg: ParameterizationConfig, inputs: ParamInputs, progr
     return parameterize(inputs.source, edge_length_fac=cfg.edge_length_fac, max_faces=cfg.max_faces,
                         tetwild_options=cfg.tetwild.options() or None, k=float(cfg.k), solver=cfg.solver.name,
                         max_iters=lp.max_iters, init_max_iters=lp.init_max_iters, phase1_max_iters=lp.phase1_max_iters,
-                        phase1_solver=lp.phase1_solver, tol=lp.tol, tolerance=cfg.solver.tolerance,
+                        phase1_solver=lp.phase1_solver, tol=lp.tol, preset=cfg.solver.tolerance,
                         solver_options=dict(cfg.solver.options) or None, balance_steps=cfg.balance_steps,
                         init=cfg.init, rtol=cfg.certify.rtol, cache=cfg.cache, name=inputs.name, progress=progress)
 
@@ -480,5 +480,5 @@ def run_nonrigid_icp(cfg: NonrigidIcpConfig, inputs: IcpInputs, progress: Progre
         delta_r=cfg.delta_r, correspondence=cfg.correspondence.model_dump(), features=cfg.features,
         hks_times=cfg.hks_times, enclosing=e.method, resolution=e.resolution, max_tets=e.max_tets, offset=e.offset,
         edge_length_fac=e.edge_length_fac, rigid=cfg.rigid, rescale=cfg.rescale, max_scale_ratio=cfg.max_scale_ratio,
-        solver=cfg.solver.name, solver_options=dict(cfg.solver.options) or None, tolerance=cfg.solver.tolerance,
+        solver=cfg.solver.name, solver_options=dict(cfg.solver.options) or None, preset=cfg.solver.tolerance,
         amberg_steps=cfg.amberg_steps, rtol=cfg.certify.rtol, progress=_icp_progress(progress))

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Literal
 
 from singval.errors import SolverError
 
-__all__ = ["Preset", "PRESETS", "LOOP_TOL", "preset_options", "loop_tolerance"]
+__all__ = ["Preset", "PRESETS", "LOOP_TOL", "preset_options", "loop_tolerance", "resolve_preset"]
 
 Preset = Literal["low", "default", "high"]
 
@@ -72,3 +73,29 @@ _DEFAULT_LOOP_TOL = {"low": 1e-4, "default": 1e-6, "high": 1e-8}
 def loop_tolerance(solver: str, preset: str) -> float:
     """Default ``tol`` of :func:`singval.solve` for ``solver`` at tolerance ``preset``."""
     return LOOP_TOL.get(solver.upper(), _DEFAULT_LOOP_TOL).get(preset, _DEFAULT_LOOP_TOL["default"])
+
+
+def resolve_preset(preset: str, tolerance: str | None, where: str = "singval.solve") -> str:
+    """``preset``, or the value of its deprecated name ``tolerance=`` (with a ``DeprecationWarning``).
+
+    Parameters
+    ----------
+    preset : {"low", "default", "high"}
+    tolerance : str or None
+        The old keyword's value (``None``: not given).
+    where : str
+        The function, for the messages.
+
+    Raises
+    ------
+    SolverError
+        Both given with different values.
+    """
+    if tolerance is None:
+        return preset
+    warnings.warn(f"{where}(tolerance=...) is deprecated: the solver tolerance preset is now preset=... "
+                  "(same values: 'low', 'default', 'high').", DeprecationWarning, stacklevel=3)
+    if preset not in ("default", tolerance):
+        raise SolverError(f"{where}: got preset={preset!r} and its deprecated name tolerance={tolerance!r}; "
+                          "give preset= only.")
+    return tolerance

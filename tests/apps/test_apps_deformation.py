@@ -42,7 +42,7 @@ def bend_handles(V):
 def test_bcd_deformation_is_certified_from_the_final_positions(solver):
     V, T = bar(5, 2, 2)
     res = deform(V, T, bend_handles(V), energy="arap", constraint="bcd", k=1.3, init="aaap", solver=solver,
-                 tolerance="high" if solver == "SCS" else "default")
+                 preset="high" if solver == "SCS" else "default")
     A = element_differentials(V, T, res.U)
     s = np.linalg.svd(A, compute_uv=False)
     assert res.status == "certified"
@@ -56,7 +56,7 @@ def test_bcd_deformation_is_certified_from_the_final_positions(solver):
 def test_scs_and_clarabel_agree_on_a_deformation():
     V, T = bar(5, 2, 2)
     objs = [deform(V, T, bend_handles(V), energy="arap", constraint="bcd", k=1.3, init="aaap", solver=s,
-                   tolerance="high", max_iters=100, tol=1e-9).objective for s in ("CLARABEL", "SCS")]
+                   preset="high", max_iters=100, tol=1e-9).objective for s in ("CLARABEL", "SCS")]
     assert objs[1] == pytest.approx(objs[0], rel=1e-3)
 
 

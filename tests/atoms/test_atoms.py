@@ -63,7 +63,7 @@ def test_projection_onto_sigma_max_ball_matches_svd_clamp(seed):
     gamma = 1.3
     X = cp.Variable((12, 3, 3))
     prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)), [sv.sigma_max(X) <= gamma])
-    res = sv.solve(prob, solver="CLARABEL", tolerance="high")
+    res = sv.solve(prob, solver="CLARABEL", preset="high")
     U, s, Vt = np.linalg.svd(T)
     ref = U @ (np.minimum(s, gamma)[..., None] * Vt)
     # the minimiser is accurate to about sqrt(solver gap); the objective to the gap

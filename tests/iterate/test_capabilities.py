@@ -124,7 +124,7 @@ def test_giving_up_from_a_feasible_start_is_rescued_only_when_declared(register)
 def test_polish_auto_uses_the_declared_polish_solver_at_preset_high(register, preset, polished):
     name = register(_Wrapped("TEST_POLISHED", Capabilities(polish_solver="CLARABEL")))
     prob, X, T = _feasible_start()
-    res = sv.solve(prob, solver=name, tolerance=preset)
+    res = sv.solve(prob, solver=name, preset=preset)
     assert (res.iterations[-1].phase == "polish") is polished
     np.testing.assert_allclose(X.value, T, atol=1e-5)
 

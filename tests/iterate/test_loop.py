@@ -31,7 +31,7 @@ def test_geodesic_is_monotone_certified_and_matches_slerp(solver):
     Gb = Rotation.from_rotvec([0.3, -1.2, 1.5]).as_matrix()
     n = 6
     prob, inner = geodesic_problem(Ga, Gb, n)
-    res = sv.solve(prob, solver=solver, tolerance="high" if solver == "SCS" else "default")
+    res = sv.solve(prob, solver=solver, preset="high" if solver == "SCS" else "default")
     hist = np.array(res.objective_history)
     assert res.status == "converged"
     assert res.n_iterations <= 30
@@ -48,7 +48,7 @@ def test_scs_and_clarabel_agree_on_the_objective():
     values = {}
     for solver in ("CLARABEL", "SCS"):
         prob, _ = geodesic_problem(np.eye(3), rot_z(100), 4)
-        values[solver] = sv.solve(prob, solver=solver, tolerance="high").objective
+        values[solver] = sv.solve(prob, solver=solver, preset="high").objective
     assert values["SCS"] == pytest.approx(values["CLARABEL"], rel=1e-5)
 
 

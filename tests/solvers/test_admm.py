@@ -148,7 +148,7 @@ def test_polish_with_clarabel_takes_one_accurate_last_step():
     V, T = bar(5, 2, 2)
     kw = dict(energy="arap", constraint="bcd", k=1.3, init="aaap", max_iters=15, tol=0.0)
     plain = deform(V, T, bend(V), solver="SINGVAL_ADMM", **kw)
-    polished = deform(V, T, bend(V), solver="SINGVAL_ADMM", tolerance="high", **kw)  # polish="auto" -> Clarabel
+    polished = deform(V, T, bend(V), solver="SINGVAL_ADMM", preset="high", **kw)  # polish="auto" -> Clarabel
     last = polished.iterations[-1]
     assert last["phase"] == "polish" and last["status"] == "optimal"
     assert "polish" not in [r["phase"] for r in plain.iterations]

@@ -26,6 +26,7 @@ from singval.display import facts_html, facts_repr
 from singval.errors import BoundError, MeshError, SingvalError
 from singval.mesh import element_differentials, load_surface
 from singval.metrics import certify
+from singval.solvers.presets import resolve_preset
 
 __all__ = ["register_surfaces", "IcpResult", "METHODS"]
 
@@ -215,10 +216,11 @@ def register_surfaces(
     max_scale_ratio: float = 3.0,
     solver: str | None = None,
     solver_options: dict | None = None,
-    tolerance: str = "default",
+    preset: str = "default",
     amberg_steps: Sequence[Sequence[float]] | None = None,
     rtol: float = 1e-4,
     progress: Callable[[dict], None] | None = None,
+    tolerance: str | None = None,
 ) -> IcpResult:
     """Register ``source`` to ``target`` by deforming a tet mesh that encloses the source (paper §6.2).
 
@@ -271,9 +273,10 @@ def register_surfaces(
         Allow a uniform scale in the initial alignment. Without it, sources and targets whose
         RMS radii differ by more than ``max_scale_ratio`` are refused.
     max_scale_ratio : float
-    solver, solver_options, tolerance
+    solver, solver_options, preset
         For bsi's convex solves (:func:`singval.solve`); default SINGVAL_ADMM (4–7× faster
-        than CLARABEL on the ~2.7k-tet benchmark meshes, same results).
+        than CLARABEL on the ~2.7k-tet benchmark meshes, same results). ``tolerance``: the
+        deprecated name of ``preset``.
     amberg_steps : sequence of (ws, wl, wn, max_iter), optional
         trimesh's ``steps`` for ``method="amberg"``.
     rtol : float
@@ -295,6 +298,7 @@ def register_surfaces(
         Scales too different without ``rescale``; unknown method; trimesh missing for ``"amberg"``.
     """
     t_start = time.perf_counter()
+    preset = resolve_preset(preset, tolerance, "register_surfaces")
     if method not in METHODS:
         raise SingvalError(f"Unknown method {method!r}; use one of {', '.join(METHODS)}.")
     if not (isinstance(k_max, (int, float)) and math.isfinite(k_max) and k_max >= 1):
@@ -365,12 +369,12 @@ def register_surfaces(
               "correspondence": asdict(opt), "features": features if isinstance(features, str) or features is None
               else "given", "enclosing": encl.method, "resolution": resolution, "max_tets": max_tets,
               "n_tets": int(len(encl.T)), "rescale": rescale,
-              "solver": solver, "tolerance": tolerance}
+              "solver": solver, "preset": preset}
 
     if method == "bsi":
         out = bsi_loop(ws, k_max=k_max, delta=delta, n_iterations=n_iter, inner_iterations=inner_iterations,
                        lambda_f=lambda_f, lambda_s=lambda_s, solver=solver or "SINGVAL_ADMM",
-                       solver_options=solver_options, tolerance=tolerance, progress=_scaled(progress, L))
+                       solver_options=solver_options, preset=preset, progress=_scaled(progress, L))
     elif method == "baseline":
         out = baseline_loop(ws, lambda_r_max=lambda_r_max, lambda_r_min=lambda_r_min, delta_r=delta_r,
                             n_iterations=n_iter, inner_iterations=inner_iterations, lambda_f=lambda_f,

@@ -154,7 +154,7 @@ def _row(ws: Workspace, U: NDArray, it: int, t0: float, **extra) -> dict:
 
 def bsi_loop(ws: Workspace, *, k_max: float, delta: float, n_iterations: int, inner_iterations: int,
              lambda_f: float, lambda_s: float, solver: str | None, solver_options: dict | None,
-             tolerance: str, progress: Callable[[dict], None] | None) -> LoopOutput:
+             preset: str, progress: Callable[[dict], None] | None) -> LoopOutput:
     """bsi-ICP (see the module docstring). Returns the final map and per-iteration history."""
     t0 = time.perf_counter()
     fmap = SimplicialMap(ws.MV, ws.MT)
@@ -181,7 +181,7 @@ def bsi_loop(ws: Workspace, *, k_max: float, delta: float, n_iterations: int, in
             # bsi's `s * inv_pos(k)` makes the problem non-DPP; harmless here, since constant anchors
             # are recompiled every solve anyway (singval/lowering/rewrite.py)
             warnings.filterwarnings("ignore", message="You are solving a parameterized problem that is not DPP")
-            res = solve(problem, solver=solver, max_iters=inner_iterations, tolerance=tolerance,
+            res = solve(problem, solver=solver, max_iters=inner_iterations, preset=preset,
                         solver_options=solver_options, callback=records.append)
         for r in records:
             d = r.to_dict()

@@ -37,6 +37,7 @@ from singval.energies import dirichlet, distance_to
 from singval.errors import BoundError, InfeasibleError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
+from singval.solvers.presets import resolve_preset
 
 __all__ = ["Prepared", "distance_to", "feasible_start", "initial_map", "parameterize", "prepare", "timing_summary"]
 
@@ -73,12 +74,12 @@ def _boundary_check(U: NDArray, cb: CubeBoundary) -> dict:
 
 
 def _loop(fmap: SimplicialMap, objective: cp.Expression, cons: list, *, stage: str, log_rows: IterationLog,
-          solver: str | None, max_iters: int, tol: float | None, tolerance: str, solver_options: dict | None,
+          solver: str | None, max_iters: int, tol: float | None, preset: str, solver_options: dict | None,
           phase1: str = "auto"):
     sub = IterationLog(fmap, log_rows.progress, stage=stage)
     prob = cp.Problem(cp.Minimize(objective), cons)
     try:
-        res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance, phase1=phase1,
+        res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, preset=preset, phase1=phase1,
                     solver_options=solver_options, callback=sub)
     finally:
         log_rows.rows.extend(sub.rows)
@@ -160,7 +161,7 @@ def parameterize(
     phase1_max_iters: int = 30,
     phase1_solver: str | None = None,
     tol: float | None = None,
-    tolerance: str = "default",
+    preset: str = "default",
     solver_options: dict | None = None,
     balance_steps: int = 0,
     init: str = "asap",
@@ -169,6 +170,7 @@ def parameterize(
     cache_dir: str | None = None,
     name: str | None = None,
     progress: Callable[[dict], None] | None = None,
+    tolerance: str | None = None,
 ) -> MapResult:
     """Map a closed genus-0 volume onto the cube ``[-1/2, 1/2]³`` with conformal distortion at most ``k``.
 
@@ -195,8 +197,8 @@ def parameterize(
         on small ones), else Clarabel.
     tol : float, optional
         Relative objective decrease that stops the loop (default: per solver).
-    tolerance : {"low", "default", "high"}
-        Solver tolerance preset.
+    preset : {"low", "default", "high"}
+        Solver tolerance preset (``tolerance``: its deprecated name).
     solver_options : dict, optional
         Extra solver options (override the tolerance preset).
     balance_steps : int
@@ -234,6 +236,7 @@ def parameterize(
         ``max_j σmax - k σmin`` reached).
     """
     t_start = time.perf_counter()
+    preset = resolve_preset(preset, tolerance, "parameterize")
     if k is None or not np.isfinite(k) or k <= 1:
         raise BoundError(f"parameterize: k must be a finite number > 1 (a cube map is never conformal); got {k}.")
     prep = prepare(source, edge_length_fac=edge_length_fac, max_faces=max_faces, tetwild_options=tetwild_options,
@@ -263,7 +266,7 @@ def parameterize(
             "edge_length_fac).", slack=exc.slack) from exc
     res0 = _loop(fmap0, distance_to(fmap0, A_h), bcd(fmap0, k) + fix_coordinates(fmap0, verts, axes, vals),
                  stage="init", log_rows=rows, solver=solver, max_iters=init_max_iters, tol=tol,
-                 tolerance=tolerance, solver_options=opts, phase1="never")
+                 preset=preset, solver_options=opts, phase1="never")
     U_init = fmap0.U
     cert0 = certify_map(fmap0, [("bcd", k)], rtol=rtol)
     A0 = fmap0.differentials()
@@ -274,7 +277,7 @@ def parameterize(
     # ---- f_our: Dirichlet energy from f_init
     fmap = SimplicialMap(V, T, U0=U_init)
     res = _loop(fmap, dirichlet(fmap), bcd(fmap, k) + fix_coordinates(fmap, verts, axes, vals), stage="dirichlet",
-                log_rows=rows, solver=solver, max_iters=max_iters, tol=tol, tolerance=tolerance,
+                log_rows=rows, solver=solver, max_iters=max_iters, tol=tol, preset=preset,
                 solver_options=opts, phase1="never")
     cert = certify_map(fmap, [("bcd", k)], rtol=rtol)
     A = fmap.differentials()
