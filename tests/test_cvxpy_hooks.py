@@ -67,7 +67,7 @@ def test_psd_atoms_is_the_list_cone_prediction_reads():
     assert SigmaMax in cvxpy.atoms.PSD_ATOMS and SigmaMin in cvxpy.atoms.PSD_ATOMS
     X = cp.Variable((2, 2))
     target = np.array([[3.0, 1.0], [0.0, 2.0]])
-    prob = cp.Problem(cp.Minimize(sv.sigma_max(X)), [target == X])
+    prob = cp.Problem(cp.Minimize(sv.sigma_max(X)), [X == target])  # noqa: SIM300 (ndarray == Variable broadcasts)
     prob.solve(solver="SCS", eps_abs=1e-8, eps_rel=1e-8)
     assert prob.value == pytest.approx(np.linalg.svd(target, compute_uv=False)[0], rel=1e-5)
 
