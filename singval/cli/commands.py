@@ -12,6 +12,8 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
+from singval.cli.describe import describe as _describe
+
 __all__ = ["app", "main"]
 
 app = typer.Typer(
@@ -87,22 +89,6 @@ def validate(
         typer.echo(f"OK {path}: app {cfg.app}, name {cfg.name}{_describe(cfg)}{facts}")
     if bad:
         raise typer.Exit(2)
-
-
-def _describe(cfg) -> str:
-    parts = []
-    mesh = getattr(cfg, "mesh", None)
-    if mesh is not None:
-        parts.append(f"mesh {mesh.generate} {mesh.counts}" if mesh.generate else f"mesh {mesh.file}")
-    handles = getattr(cfg, "handles", None)
-    if handles is not None:
-        parts.append(f"{len(handles)} handle(s)")
-    if getattr(cfg, "energy", None):
-        parts.append(f"energy {cfg.energy}")
-    cons = getattr(cfg, "constraints", None)
-    if cons:
-        parts.append("constraints " + ", ".join(f"{c.type}({c.k:g})" for c in cons))
-    return (", " + ", ".join(parts)) if parts else ""
 
 
 @app.command()

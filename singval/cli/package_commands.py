@@ -49,7 +49,7 @@ def example_configs() -> list[Path]:
 def _summary(path: Path) -> tuple[str, str]:
     """``(app, what it sets up)`` of an example config: mesh, handles, energy, constraints when it has them,
     else its first comment line."""
-    from singval.cli.commands import _describe
+    from singval.cli.describe import describe as _describe
     from singval.config import load_config
     from singval.errors import ConfigError
 
