@@ -6,9 +6,9 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-EXTRAS ?= dev,notebooks,dask,icp,docs
+EXTRAS ?= dev,notebooks,dask,icp,docs,view
 
-.PHONY: venv demo test notebooks docs bench clean
+.PHONY: venv demo test notebooks docs bench clean chromium
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -23,8 +23,17 @@ demo: $(STAMP)
 	if [ -d demo-output ]; then echo "demo outputs in $(CURDIR)/demo-output: result.json, mesh.vtu," \
 	  "convergence.png, distortion_hist.png, render.png, run.log"; fi; exit $$rc
 
-test: $(STAMP)
+test: $(STAMP) chromium
 	$(BIN)/python -m pytest -q
+
+# The browser tests (tests/view) drive Debian's Chromium; install it when missing and we are root (CI).
+chromium:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  echo "installing chromium (apt-get) for the browser tests"; \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) >/dev/null 2>&1 || \
+	  echo "chromium could not be installed: the browser tests will be skipped"; \
+	else echo "no chromium and not root: the browser tests will be skipped (apt-get install chromium)"; fi
 
 # Execute every notebook top to bottom (nbmake); a failing cell fails the target.
 notebooks: $(STAMP)

@@ -132,6 +132,9 @@ def _register_batch_commands() -> None:
     from singval.cli.package_commands import register as register_package  # schema, examples
 
     register_package(app)
+    from singval.cli.view_command import register as register_view  # view (trame, optional extra)
+
+    register_view(app)
 
 
 _register_batch_commands()

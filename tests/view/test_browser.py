@@ -1,0 +1,126 @@
+"""`singval view` in a real browser: headless Chromium (Debian's package) loads the served page of a run
+folder and of a results database made here; the checks are on screenshots and on the page's text against
+values read independently from mesh.vtu (meshio) and results.sqlite (sqlite3)."""
+
+from __future__ import annotations
+
+import math
+
+import meshio
+import numpy as np
+import pytest
+
+from .browser import Viewer, canvas_shot, chromium_path, foreground, launch, poll, save_shot, wait_for_picture
+from .conftest import db_rows
+
+playwright_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed: pip install "
+                                     "'singval[view]'")
+CHROMIUM = chromium_path()
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine (Debian: apt-get install "
+                                "chromium; `make test` installs it when run as root)")
+VIEWPORT = {"width": 1400, "height": 900}
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with playwright_api.sync_playwright() as pw:
+        b = launch(pw, CHROMIUM)
+        yield b
+        b.close()
+
+
+def _choose(page, select_class: str, option: str) -> None:
+    page.locator(f".{select_class} .v-field").first.click()
+    page.locator(".v-overlay--active .v-list-item", has_text=option).first.click()
+
+
+def _colourbar(page) -> tuple[str, str]:
+    return page.locator(".sv-clim-hi").inner_text().strip(), page.locator(".sv-clim-lo").inner_text().strip()
+
+
+def _pieces(mask: np.ndarray) -> int:
+    """Horizontally separate drawn pieces: runs of canvas columns holding drawn pixels, split by gaps of
+    at least 2% of the width (the colour bar is an HTML element, not on the canvas)."""
+    cols = mask.any(axis=0)
+    idx = np.flatnonzero(cols)
+    if idx.size == 0:
+        return 0
+    gaps = np.diff(idx) - 1
+    return 1 + int(np.sum(gaps >= 0.02 * mask.shape[1]))
+
+
+def test_run_page_draws_and_field_switch_changes_picture(browser, bar_run, tmp_path):
+    mesh = meshio.read(bar_run / "mesh.vtu")
+    cells = {k: np.concatenate(v) for k, v in mesh.cell_data.items()}
+    with Viewer(bar_run) as srv:
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(srv.url)
+        first = wait_for_picture(page)
+        fg = foreground(first)
+        assert fg.mean() > 0.02, f"only {fg.mean():.3%} of the canvas is drawn"
+        # the mesh is drawn in colours (viridis), not only grey shading: some drawn pixels are far from grey
+        drawn = first[fg]
+        assert np.mean(drawn.max(axis=1) - drawn.min(axis=1) > 60) > 0.2
+        # facts and colour bar against the files: bcd(2) bound, status from result.json
+        body = page.inner_text("body")
+        assert "certified" in body and "bcd bound" in body
+        poll(lambda: page.locator(".sv-bound").inner_text().strip() == "bound 2", what="the bound mark")
+        hi, lo = _colourbar(page)
+        dist = cells["distortion"]
+        assert float(hi) == pytest.approx(max(dist.max(), 2.0), rel=1e-3)
+        assert float(lo) == pytest.approx(dist.min(), rel=1e-3)
+        save_shot(page, tmp_path, "view-run.png")
+
+        _choose(page, "sv-field", "sigma_max")
+        changed = poll(lambda: (lambda img: img if np.abs(img - first).max(axis=2).mean() > 5 else None)(
+            canvas_shot(page)), what="the picture to change after choosing sigma_max")
+        diff = np.abs(changed - first).max(axis=2) > 24
+        assert diff[fg].mean() > 0.2, "most drawn pixels should change colour with the field"
+        smax = cells["sigma_max"]
+        poll(lambda: float(_colourbar(page)[0]) == pytest.approx(smax.max(), rel=1e-3),
+             what=f"colour bar top = max sigma_max {smax.max():.4g}")
+        assert page.locator(".sv-bound").is_hidden()  # bcd certifies no sigma_max bound
+
+        assert _pieces(fg) == 1
+        _choose(page, "sv-show", "both")  # the rest mesh to the left of the deformed one: two pieces
+        poll(lambda: _pieces(foreground(canvas_shot(page))) == 2, what="the rest mesh beside the deformed one")
+        page.close()
+
+
+def test_database_page_lists_runs_and_opens_one(browser, bar_batch, tmp_path):
+    db = bar_batch / "results.sqlite"
+    rows = db_rows(db)
+    assert len(rows) == 2
+    with Viewer(db) as srv:
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(srv.url)
+        table_rows = page.locator(".sv-table tbody tr")
+        poll(lambda: table_rows.count() == len(rows), what=f"{len(rows)} rows in the table")
+        texts = table_rows.all_inner_texts()
+        for r in rows:
+            k = r["sweep"].split(":")[1].strip(" }")
+            line = next((t for t in texts if f"constraints.0.k={k}" in t), None)
+            assert line is not None, (k, texts)
+            assert r["solver"] in line and r["status"] in line
+            assert any(math.isclose(float(w), r["max_distortion"], rel_tol=1e-3)
+                       for w in line.split() if w.replace(".", "", 1).isdigit())
+        save_shot(page, tmp_path, "view-database.png")
+
+        page.locator(".sv-search input").fill("k=3")  # filter
+        poll(lambda: table_rows.count() == 1, what="one row after filtering k=3")
+        table_rows.first.click()  # opens that run's page
+        wait_for_picture(page)
+        assert page.locator(".sv-back").is_visible()
+        poll(lambda: float(_colourbar(page)[0]) >= 3.0 - 1e-9, what="the k = 3 run's colour bar")
+        page.close()
+
+
+def test_first_picture_time_45k_tets(browser, big_run, record_property):
+    """Reported, not asserted: the first picture of a 45k-tet run folder (see benchmarks/view_first_picture.py)."""
+    from .browser import first_picture
+
+    t = first_picture(big_run, browser)
+    record_property("first_picture", t)
+    print(f"\n45k tets: server ready {t['server_ready']:.2f} s, page -> picture {t['page_to_picture']:.2f} s, "
+          f"process start -> picture {t['total']:.2f} s")
+    assert t["foreground"] > 0.02
