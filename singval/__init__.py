@@ -14,11 +14,12 @@ from singval.atoms import Anchor, sigma_max, sigma_min
 from singval.iterate import Result, problem_anchors, solve
 from singval.metrics import Certificate, certify
 from singval.rotations import polar, project_to_rotations
+from singval.view import show
 
 __version__ = "0.1.0"
 
 __all__ = ["Anchor", "sigma_max", "sigma_min", "solve", "problem_anchors", "Result", "certify", "Certificate", "polar",
-           "project_to_rotations", "errors", "__version__"]
+           "project_to_rotations", "show", "errors", "__version__"]
 
 
 def _solve_method(problem: _cp.Problem, *args: object, **kwargs: object) -> float:

@@ -117,6 +117,26 @@ def _ground_truth(res, pair, diag: float) -> dict:
             "truth_flips": int(gt.flips), "pair": pair.info}
 
 
+def _write_sequence(res, path: Path) -> Path:
+    """``sequence.npz`` (for ``singval view``'s step slider): ``positions`` (s, ns, 3) float32, the registered
+    source after each history row; ``faces`` (ks, 3); ``distortion`` (s, ks) float32, per-face isometric
+    distortion of each step's map; ``labels`` (s,) str."""
+    from singval.apps.nonrigid_icp.figures import face_distortion
+    from singval.atomic import atomic_target
+
+    labels = []
+    for i, row in enumerate(res.history[:len(res.sequence)]):
+        extra = f" k = {row['k']:.3g}" if row.get("k") is not None else ""
+        labels.append(f"n = {row.get('iteration', i)}{extra}")
+    with atomic_target(path, suffix=".tmp.npz") as tmp:
+        np.savez_compressed(tmp, positions=np.asarray(res.sequence, dtype=np.float32),
+                            faces=np.asarray(res.source[1], dtype=np.int64),
+                            distortion=np.asarray([face_distortion(res, Um) for Um in res.map_sequence],
+                                                  dtype=np.float32),
+                            labels=np.asarray(labels + [""] * (len(res.sequence) - len(labels))))
+    return path
+
+
 def write_icp_outputs(res, cfg: NonrigidIcpConfig, inputs: Any, folder: Path) -> dict:
     """Write the files of an :class:`~singval.apps.nonrigid_icp.IcpResult`; return its ``result.json`` fields
     (``facts``: fit, correspondence error when the truth is known, Hausdorff, max isometric distortion,
@@ -167,6 +187,7 @@ def write_icp_outputs(res, cfg: NonrigidIcpConfig, inputs: Any, folder: Path) ->
                      observed=pair.observed.astype(float))
     save(folder / "deformed.vtu", P, SF, point_data=pdata, cell_data={"isometric_distortion": fdist})
     save(folder / "target.vtu", TV, TF, point_data={"distance_to_deformed": t2s})
+    _write_sequence(res, folder / "sequence.npz")
 
     name = cfg.name or cfg.app
     clim = color_range(iso["per_element"], k, floor=1.0)  # shared by both pictures, so their colours compare
@@ -203,7 +224,7 @@ def write_icp_outputs(res, cfg: NonrigidIcpConfig, inputs: Any, folder: Path) ->
                    "scale": iso["scale"], "min_sigma_min": smin, "max_sigma_max": smax,
                    "worst_violation": float(max(0.0, iso["max"] / k - 1.0)),
                    "app_reported": m.certificate.summary()}
-    files = ["result.json", "run.log", "mesh.vtu", "deformed.vtu", "target.vtu", "convergence.png"]
+    files = ["result.json", "run.log", "mesh.vtu", "deformed.vtu", "target.vtu", "sequence.npz", "convergence.png"]
     files += [f"{p}.png" for p, why in pics.items() if why is None]
     history = [{k2: v for k2, v in r.items() if not isinstance(v, (list, dict, np.ndarray))} for r in res.history]
     return {

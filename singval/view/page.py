@@ -190,7 +190,10 @@ class ViewerApp:
     def _scene(self, v3: Any, html: Any, vtk: Any) -> None:
         with v3.VRow(v_if="page == 'run'", classes="ma-0", no_gutters=True, style=f"height: {_HEIGHT};"):
             with v3.VCol(cols=8, classes="d-flex flex-column", style=f"height: {_HEIGHT};"):
-                with html.Div(classes="d-flex", style="flex: 1 1 auto; min-height: 300px;"):
+                with html.Div(v_if="!fields.length", classes="pa-2 overflow-y-auto sv-frames"):
+                    html.Div("this run has no mesh; its pictures:", classes="text-caption")
+                    html.Img(v_for="p in pictures", key="p.caption", src=("p.src",), style="width: 100%;")
+                with html.Div(v_if="fields.length", classes="d-flex", style="flex: 1 1 auto; min-height: 300px;"):
                     with html.Div(style="position: relative; flex: 1 1 auto;", classes="sv-scene"):
                         self.view = vtk.VtkLocalView(self.plotter.ren_win, style="position: absolute; inset: 0;",
                                                      after_scene_loaded=self._scene_loaded)
@@ -206,7 +209,7 @@ class ViewerApp:
                     html.Td("{{ f.label }}", classes="text-medium-emphasis")
                     html.Td("{{ f.text }}")
                 html.Div("{{ n }}", v_for="n in notes", classes="text-red text-caption")
-                with html.Div(v_for="p in pictures", key="p.caption", classes="mt-2"):
+                with html.Div(v_for="p in (fields.length ? pictures : [])", key="p.caption", classes="mt-2"):
                     html.Div("{{ p.caption }}", classes="text-caption")
                     html.Img(src=("p.src",), style="width: 100%;")
 

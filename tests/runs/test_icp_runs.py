@@ -24,7 +24,7 @@ meshio = pytest.importorskip("meshio")
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 NEW = ["icp_bone_bend", "icp_cow_twist", "icp_sphere_random"]
 FILES = {"result.json", "run.log", "mesh.vtu", "deformed.vtu", "target.vtu", "convergence.png", "registration.png",
-         "sequence.png", ".singval-run"}
+         "sequence.png", "sequence.npz", ".singval-run"}
 _CAPTURED: dict = {}
 
 
@@ -72,6 +72,17 @@ def test_sphere_run_certifies_and_writes_the_folder(run):
     for png, panels in (("registration.png", 4), ("sequence.png", 7), ("convergence.png", 0)):
         img = mpimg.imread(o.out_dir / png)
         assert img[..., :3].std() > 0.05 and img.shape[1] > panels * 500, png
+
+
+def test_sequence_npz_ends_at_the_deformed_source(run):
+    """sequence.npz (singval view's ICP slider): one step per history row, the last one deformed.vtu."""
+    o, res = run
+    P, F, m = read(o.out_dir / "deformed.vtu", "triangle")
+    with np.load(o.out_dir / "sequence.npz") as z:
+        pos, faces, dist = z["positions"], z["faces"], z["distortion"]
+    assert pos.shape == (len(res["history"]), len(P), 3) and np.array_equal(faces, F)
+    assert np.allclose(pos[-1], P, atol=1e-5 * np.ptp(P))
+    assert np.allclose(dist[-1], m.cell_data["isometric_distortion"][0], rtol=1e-5)
 
 
 def test_saved_map_meets_bsi_by_numpy_svd_and_result_json_agrees(run):
