@@ -6,9 +6,9 @@ of run processes and of the batch itself, resumed until complete; then every cou
 
 Each round starts ``singval batch ... --retry-failed`` (its own session, default signal dispositions)
 and, every few seconds until ``--chaos`` seconds have passed, ``kill -9``s one of its run processes or
-(with probability ``--batch-kill``) the batch process. After a killed batch, its process group must be
-empty within the bound (the run processes notice their batch went away); processes still there are
-orphans. Rounds go on until a batch exits 0 with every run recorded.
+(with probability ``--batch-kill``) the batch process, only while runs are in flight. After a killed
+batch, its process group must be empty within the bound (the run processes notice their batch went
+away); processes still there are orphans. Rounds go on until a batch exits 0 with every run recorded.
 
 Checked at the end: planned runs, rows, distinct run keys, rows not in the plan, statuses, run folders
 (each complete: ``result.json`` readable, every file it lists present), folders without a row
@@ -90,19 +90,23 @@ def one_round(cmd: list[str], env: dict, chaos_until: float, rng: random.Random,
             break
         except subprocess.TimeoutExpired:
             pass
+        kids = run_children(proc.pid)
+        while not kids and proc.poll() is None and time.monotonic() < chaos_until:
+            time.sleep(0.2)  # kill mid-run only: wait until the batch has runs in flight
+            kids = run_children(proc.pid)
+        if not kids:
+            continue
         if rng.random() < batch_kill:
             os.kill(proc.pid, signal.SIGKILL)
             proc.wait()
             ev["batch_killed"] = True
+            ev["runs_in_flight"] = len(kids)
             break
-        kids = run_children(proc.pid)
-        if kids:
-            victim = rng.choice(kids)
-            try:
-                os.kill(victim, signal.SIGKILL)
-                ev["run_kills"] += 1
-            except ProcessLookupError:
-                pass
+        try:
+            os.kill(rng.choice(kids), signal.SIGKILL)
+            ev["run_kills"] += 1
+        except ProcessLookupError:
+            pass
     ev["rc"] = proc.returncode
     out = proc.stdout.read().decode(errors="replace") if proc.stdout else ""
     deadline = time.monotonic() + ORPHAN_BOUND

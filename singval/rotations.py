@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from singval.errors import ShapeError
+from singval.errors import ParameterValueError, ShapeError
 
 __all__ = ["polar", "project_to_rotations", "geodesic_angle", "is_rotation"]
 
@@ -15,6 +15,9 @@ def _as_square_stack(A: ArrayLike, name: str = "A") -> NDArray[np.float64]:
     A = np.asarray(A, dtype=float)
     if A.ndim < 2 or A.shape[-1] != A.shape[-2]:
         raise ShapeError(f"{name} must be a square matrix (d, d) or a stack (..., d, d); got shape {A.shape}.")
+    if not np.isfinite(A).all():
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(A))[0])
+        raise ParameterValueError(f"{name} holds NaN or inf (first at index {bad}); give finite matrices.")
     return A
 
 

@@ -212,8 +212,14 @@ def compare(
     from singval.runs.batch.compare import comparison_table
 
     if not solvers:
+        from singval.config import load_config
+        from singval.errors import ConfigError
         from singval.solvers import usable_solvers
 
+        try:  # a bad config fails before the solvers are probed (which takes seconds)
+            load_config(config, overrides=set_ or [])
+        except ConfigError as exc:
+            _fail(str(exc))
         solvers = [",".join(usable_solvers())]
     specs = _plan([config], solvers, presets or ["default"], [], set_, False)
     out = out or Path("runs") / "compare" / specs[0].name

@@ -3,7 +3,7 @@ import pytest
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from singval.errors import ShapeError
+from singval.errors import ParameterValueError, ShapeError
 from singval.rotations import geodesic_angle, is_rotation, polar, project_to_rotations
 
 
@@ -12,7 +12,7 @@ def test_polar_matches_scipy_for_positive_det():
     A = rng.standard_normal((50, 3, 3))
     A[np.linalg.det(A) < 0, :, 0] *= -1
     R, S = polar(A)
-    for a, r, s in zip(A, R, S):
+    for a, r, s in zip(A, R, S, strict=True):
         r_ref, s_ref = scipy.linalg.polar(a)
         np.testing.assert_allclose(r, r_ref, atol=1e-10)
         np.testing.assert_allclose(s, s_ref, atol=1e-10)
@@ -54,3 +54,12 @@ def test_2d_angle_and_bad_shape():
     assert geodesic_angle(np.eye(2), R) == pytest.approx(t)
     with pytest.raises(ShapeError):
         polar(np.ones((3, 2)))
+
+
+def test_polar_refuses_non_finite_input():
+    A = np.eye(3)
+    A[1, 2] = np.nan
+    with pytest.raises(ParameterValueError, match=r"NaN or inf \(first at index \(1, 2\)\)"):
+        polar(A)
+    with pytest.raises(ParameterValueError, match=r"first at index \(1, 0, 0\)"):
+        project_to_rotations(np.stack([np.eye(3), np.full((3, 3), np.inf)]))
