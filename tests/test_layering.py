@@ -53,6 +53,8 @@ FORBIDDEN: dict[str, set[str]] = {
     "singval.config": NUMERICS | {"singval.runs", "singval.cli"},
     "singval.runs": MATHS | {"singval.cli"},
     "singval.cli": MATHS,
+    # beside runs and cli: reads run folders and results databases (sqlite3), no maths; imported by singval (sv.show)
+    "singval.view": MATHS | {"singval.runs", "singval.cli", "singval.apps", "singval.solvers"},
     "singval.errors": {"singval"},  # the base of everything: imports no other singval module
     "singval.atomic": {"singval"},
 }

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
+import sqlite3
 from pathlib import Path
 from typing import Any
 
@@ -62,14 +65,21 @@ def load_table(path: str | Path) -> list[dict]:
     ViewError
         The file is not a results database (or cannot be read).
     """
-    from singval.runs.batch.store import ResultStore, StoreError
-
     db = Path(path)
-    try:
-        with ResultStore(db, readonly=True) as store:
-            rows = store.rows()
-    except StoreError as exc:
-        raise ViewError(f"{db}: {exc}") from None
+    try:  # read-only, with sqlite3 itself: the viewer stays below singval.runs (no import cycle through singval)
+        con = sqlite3.connect(f"file:{db.resolve().as_posix()}?mode=ro", uri=True, timeout=10.0)
+        try:
+            con.row_factory = sqlite3.Row
+            rows = [dict(r) for r in con.execute("SELECT * FROM runs ORDER BY finished, run_key")]
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        raise ViewError(f"{db}: cannot read the runs table ({exc}); is it a results.sqlite written by "
+                        "`singval batch`?") from None
+    for r in rows:
+        if isinstance(r.get("sweep"), str):
+            with contextlib.suppress(ValueError):
+                r["sweep"] = json.loads(r["sweep"])
     table = []
     for r in rows:
         cfg = r.get("config_file") or ""
