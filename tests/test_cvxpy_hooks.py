@@ -135,3 +135,16 @@ def test_problem_data_api_takes_the_arguments_the_session_passes():
     via = set(inspect.signature(SolvingChain.solve_via_data).parameters)
     assert {"problem", "data", "warm_start", "verbose", "solver_opts"} <= via
     assert list(inspect.signature(cp.Problem.unpack_results).parameters)[1:] == ["solution", "chain", "inverse_data"]
+
+
+def test_solver_stats_is_the_private_field_solve_method_sets():
+    """``problem.solve(method="singval")`` (``singval/__init__.py``) stores its Result in
+    ``problem._solver_stats = SolverStats(..., extra_stats=...)``, read back through ``problem.solver_stats``."""
+    from cvxpy.problems.problem import SolverStats
+
+    assert set(inspect.signature(SolverStats).parameters) >= {"solver_name", "solve_time", "num_iters", "extra_stats"}
+    prob = cp.Problem(cp.Minimize(0))
+    stats = SolverStats(solver_name="X", solve_time=1.0, num_iters=2, extra_stats={"k": 3})
+    prob._solver_stats = stats
+    assert prob.solver_stats is stats, "Problem.solver_stats no longer reads problem._solver_stats"
+    assert stats.extra_stats == {"k": 3} and stats.num_iters == 2

@@ -53,3 +53,21 @@ def test_notebook_batch_progress_counts_runs(capsys):
 def test_env_spellings(monkeypatch, value):
     monkeypatch.setenv("SINGVAL_PROGRESS", value)
     assert progress_enabled()
+
+
+def test_solve_advances_a_bar_once_per_solve(capsys):
+    """sv.solve(progress=True): one bar step per recorded solve, with the objective beside it."""
+    import cvxpy as cp
+    import numpy as np
+
+    import singval as sv
+
+    T = np.random.default_rng(2).standard_normal((10, 3, 3))
+    X = cp.Variable((10, 3, 3))
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)), [sv.sigma_max(X) <= 1.5, sv.sigma_min(X) >= 0.5])
+    res = sv.solve(prob, solver="CLARABEL", progress=True)
+    err = capsys.readouterr().err
+    n = len(res.iterations)
+    assert f"{n}/50" in err and "singval CLARABEL" in err and f"{res.iterations[-1].objective:.6g}" in err
+    sv.solve(prob, solver="CLARABEL", progress=False)
+    assert capsys.readouterr().err == ""

@@ -12,6 +12,7 @@ import numpy as np
 from singval.iterate.points import anchored_values, reanchor, step_size
 from singval.iterate.result import IterationRecord
 from singval.lowering.rewrite import Rewriter
+from singval.progressbar import ProgressBar
 from singval.solvers.base import Session, StepInfo
 
 __all__ = ["Driver", "OK", "INFEASIBLE", "Callback"]
@@ -41,10 +42,12 @@ class Driver:
         Also converged when the anchored expressions moved by at most this (Frobenius, per matrix).
     solver_name : str
         The main backend's name (for messages).
+    bar : ProgressBar, optional
+        Advanced once per solve (a tqdm bar in Jupyter, else a no-op).
     """
 
     def __init__(self, problem: cp.Problem, rewriter: Rewriter, session: Session, callback: Callback | None,
-                 tol: float, step_tol: float | None, solver_name: str) -> None:
+                 tol: float, step_tol: float | None, solver_name: str, bar: ProgressBar | None = None) -> None:
         self.problem = problem
         self.rewriter = rewriter
         self.session = session
@@ -53,6 +56,7 @@ class Driver:
         self.step_tol = step_tol
         self.solver_name = solver_name
         self.records: list[IterationRecord] = []
+        self.bar = bar or ProgressBar(None, "", progress=False)
         self.stop_requested = False
         self.prev_values: dict[int, np.ndarray] | None = anchored_values(rewriter)
 
@@ -76,6 +80,7 @@ class Driver:
             solver_iterations=info.iterations,
         )
         self.records.append(rec)
+        self.bar.update(desc=f"singval {self.solver_name} {phase}", objective=info.objective, status=info.status)
         log.info("%s %d: %s objective %.8g (step %s, compile %.2fs, solve %.2fs)", phase, index, info.status,
                  info.objective, "-" if step is None else f"{step:.3g}", info.compile_time, info.solve_time)
         self.stop_requested = bool(self.callback(rec)) if self.callback is not None else False

@@ -26,6 +26,7 @@ from singval.iterate.rescue import polish as polish_step
 from singval.iterate.rescue import polish_solver, rescue_solver
 from singval.iterate.result import Result
 from singval.lowering.rewrite import AnchorMode, Rewriter
+from singval.progressbar import ProgressBar
 from singval.solvers.base import Backend, Session
 from singval.solvers.presets import loop_tolerance, preset_options, resolve_preset
 from singval.solvers.registry import default_solver_for, get_backend
@@ -58,6 +59,7 @@ def solve(
     polish: str | None = "auto",
     verbose: bool = False,
     callback: Callback | None = None,
+    progress: bool | None = None,
     tolerance: str | None = None,
 ) -> Result:
     """Solve a problem with singular-value atoms by re-anchoring (paper Algorithm 2).
@@ -119,7 +121,9 @@ def solve(
     callback : callable, optional
         Called with each :class:`IterationRecord`; returning ``True`` after a main
         iteration stops the loop (status ``"stopped"``).
-
+    progress : bool, optional
+        A ``tqdm`` bar advanced once per solve (objective and status beside it). Default: shown in a
+        Jupyter kernel (or with ``SINGVAL_PROGRESS=1``), not on a terminal (:mod:`singval.progressbar`).
     tolerance : str, optional
         Deprecated name of ``preset`` (a ``DeprecationWarning``); ``tol`` is the loop's stopping tolerance.
     Returns
@@ -146,18 +150,20 @@ def solve(
         n_slack = sum(int(np.prod(a.shape, dtype=int)) for a in setup.rewriter.atoms if isinstance(a, SigmaMin))
         phase1_tol = tol * max(1, n_slack)
     session = setup.backend.session(setup.rewriter, setup.options, warm_start=warm_start, verbose=verbose)
-    driver = Driver(problem, setup.rewriter, session, callback, tol, step_tol, setup.name)
-    p1 = Phase1(driver, phase1, phase1_max_iters, phase1_tol, _phase1_sessions(driver, setup, verbose))
-    if phase1 == "always" and p1.has_min:
-        p1.run()
+    with ProgressBar(max_iters, f"singval {setup.name}", progress=progress, unit="solve") as bar:
+        driver = Driver(problem, setup.rewriter, session, callback, tol, step_tol, setup.name, bar)
+        p1 = Phase1(driver, phase1, phase1_max_iters, phase1_tol, _phase1_sessions(driver, setup, verbose))
+        if phase1 == "always" and p1.has_min:
+            p1.run()
 
-    caps = setup.backend.capabilities
-    polish_name = polish_solver(polish, caps, preset)
-    main = MainPhase(driver, p1, max_iters, rescue_solver(polish_name, caps, setup.name), caps.gives_up_infeasible)
-    main.run()
-    if polish_name is not None and not main.polished and main.good is not None \
-            and main.status in ("converged", "max_iters", "stopped"):
-        main.message = polish_step(driver, polish_name, main.index + 1, main.good, main.message)
+        caps = setup.backend.capabilities
+        polish_name = polish_solver(polish, caps, preset)
+        main = MainPhase(driver, p1, max_iters, rescue_solver(polish_name, caps, setup.name),
+                         caps.gives_up_infeasible)
+        main.run()
+        if polish_name is not None and not main.polished and main.good is not None \
+                and main.status in ("converged", "max_iters", "stopped"):
+            main.message = polish_step(driver, polish_name, main.index + 1, main.good, main.message)
     return _finish(driver, setup, main, p1, time.perf_counter() - t_start)
 
 

@@ -33,6 +33,7 @@ from singval.energies import distance_to
 from singval.errors import InfeasibleError, SolverError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
+from singval.progressbar import ProgressBar
 
 __all__ = ["k_ladder", "repair", "violating"]
 
@@ -159,13 +160,15 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
     info = {"rounds": 0, "region_tets": [], "solves": 0, "ladder": ladder, "stage_times": []}
     if len(ladder) > 1:
         log.info("repair: bounds %s", ", ".join(f"{b:.4g}" for b in ladder))
-    for stage, bound in enumerate(ladder):
-        ts = time.perf_counter()
-        last = stage == len(ladder) - 1
-        U = _repair_to(full, U, bound, fixed, info, solver=solver, rings=rings, max_rings=max_rings,
-                       main_iters=main_iters if last else 1, phase1_max_iters=phase1_max_iters, margin=margin,
-                       max_rounds=max_rounds, progress=progress, target=k, solver_options=solver_options)
-        info["stage_times"].append(time.perf_counter() - ts)
+    with ProgressBar(len(ladder), "phase-I ladder", unit="bound") as bar:  # a tqdm bar in Jupyter
+        for stage, bound in enumerate(ladder):
+            ts = time.perf_counter()
+            last = stage == len(ladder) - 1
+            U = _repair_to(full, U, bound, fixed, info, solver=solver, rings=rings, max_rings=max_rings,
+                           main_iters=main_iters if last else 1, phase1_max_iters=phase1_max_iters, margin=margin,
+                           max_rounds=max_rounds, progress=progress, target=k, solver_options=solver_options)
+            info["stage_times"].append(time.perf_counter() - ts)
+            bar.update(bound=bound, solves=info["solves"])
     info["time"] = time.perf_counter() - t0
     return U, info
 
