@@ -292,3 +292,46 @@ def test_repair_keeps_a_certified_phase1_point_when_the_main_solve_fails(prepare
     U, info = repair(V, T, prepared.U_harmonic, K, (verts, axes, vals))
     assert info["rounds"] >= 1
     _assert_meets(prepared, U, K)
+
+
+def _tunnelled_block():
+    """A 4×4×4-cell block of tets with the centre column removed: its boundary has genus 1 (like fTetWild's
+    cow, whose tail and leg nearly touch)."""
+    V, T = cube(5)
+    c = V[T].mean(axis=1)
+    mid = (V.min(0) + V.max(0)) / 2
+    keep = ~((np.abs(c[:, 0] - mid[0]) < 1.0) & (np.abs(c[:, 1] - mid[1]) < 1.0))
+    from singval.mesh.validate import remove_unused_vertices
+
+    V2, T2, _ = remove_unused_vertices(V, T[keep])
+    return V2, T2
+
+
+def test_a_tet_mesh_whose_boundary_changed_genus_is_replaced_by_another(ball_surface, tmp_path, monkeypatch):
+    """fTetWild's first mesh has a tunnel the surface has not: the next attempt is taken (and both are cached)."""
+    from singval.mesh import surface_info
+
+    tw = sys.modules["singval.mesh.tetrahedralize"]
+    bad = _tunnelled_block()
+    assert surface_info(bad[0], boundary_faces(bad[1])).genus == 1
+    with np.load(BALL_TETS) as z:
+        good = (z["V"].astype(np.float64), z["T"].astype(np.int64))
+    calls = []
+    monkeypatch.setattr(tw, "tetrahedralize", lambda V, F, **kw: calls.append(kw) or (bad if len(calls) == 1 else good))
+    prep = prepare(ball_surface, edge_length_fac=EDGE, cache_dir=str(tmp_path))
+    assert prep.info["tet_attempts"] == 2 and len(calls) == 2
+    assert surface_info(prep.V, boundary_faces(prep.T)).genus == 0
+    assert len(list(tmp_path.glob("*.npz"))) == 2  # each attempt under its own cache key
+    prep2 = prepare(ball_surface, edge_length_fac=EDGE, cache_dir=str(tmp_path))
+    assert len(calls) == 2 and len(prep2.T) == len(prep.T)  # read back from the cache, same choice
+
+
+def test_when_every_tet_mesh_changes_genus_the_error_says_what_was_tried(ball_surface, tmp_path, monkeypatch):
+    tw = sys.modules["singval.mesh.tetrahedralize"]
+    bad = _tunnelled_block()
+    calls = []
+    monkeypatch.setattr(tw, "tetrahedralize", lambda V, F, **kw: calls.append(kw) or bad)
+    with pytest.raises(MeshError, match=r"genus 1.*every one of 4 fTetWild meshes was rejected.*epsilon x0\.5"):
+        prepare(ball_surface, edge_length_fac=EDGE, cache_dir=str(tmp_path))
+    assert len(calls) == 4
+    assert calls[2]["epsilon"] == pytest.approx(0.5e-3) and calls[3]["edge_length_fac"] < EDGE
