@@ -1,8 +1,9 @@
 """Output folders that appear whole or not at all.
 
 A run writes into a hidden staging folder next to its destination and renames it into place at the
-end, so an interrupted or failed run leaves no partial folder, and an earlier result is replaced only
-on request (``force``) and only once the new one is complete.
+end, so an interrupted or failed run leaves no partial folder (one killed with ``kill -9`` leaves its
+staging folder, which the next run to the same destination removes: the marker file names the pid),
+and an earlier result is replaced only on request (``force``) and only once the new one is complete.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from singval.errors import ConfigError, OutputError
 
-__all__ = ["DISK_ERRNOS", "MARKER", "StagedFolder", "check_destination", "output_error"]
+__all__ = ["DISK_ERRNOS", "MARKER", "StagedFolder", "check_destination", "output_error", "remove_dead_staging"]
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +37,51 @@ def output_error(out: Path, exc: OSError) -> OutputError:
         exc.errno or 0, exc.strerror or str(exc))
     return OutputError(f"{out}: cannot write the run folder: {why} ([Errno {exc.errno}] {exc.strerror}); nothing "
                        "was kept and earlier results are untouched; free some space or choose another --out")
+
+
+def _pid_start(pid: int) -> str:
+    """Start time of process ``pid`` (from /proc; ``?`` where there is none), to tell a reused pid apart."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii", errors="replace") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return "?"
+
+
+def _stager_alive(staging: Path) -> bool:
+    """Whether the process that wrote ``staging``'s marker still runs (unknown writers count as alive)."""
+    try:
+        words = (staging / MARKER).read_text(encoding="utf-8").split()
+        i = words.index("pid")
+        pid, start = int(words[i + 1]), words[i + 2]
+    except (OSError, ValueError, IndexError):
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    now = _pid_start(pid)
+    return now == "?" or start == "?" or now == start
+
+
+def remove_dead_staging(out: Path, keep: Path | None = None) -> list[Path]:
+    """Remove the staging folders of ``out`` left by processes that are gone (a ``kill -9`` mid-run).
+
+    Returns
+    -------
+    list of Path
+        The folders removed.
+    """
+    out = Path(out).absolute()
+    gone = []
+    for p in out.parent.glob(f".{out.name}.partial-*"):
+        if p != keep and p.is_dir() and not _stager_alive(p):
+            log.info("removing %s, left by a run that was killed", p)
+            shutil.rmtree(p, ignore_errors=True)
+            gone.append(p)
+    return gone
 
 
 def _is_run_folder(p: Path) -> bool:
@@ -85,11 +131,13 @@ class StagedFolder:
             self.out.parent.mkdir(parents=True, exist_ok=True)
             self.path = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.partial-", dir=self.out.parent))
             os.chmod(self.path, 0o755)
-            (self.path / MARKER).write_text("singval run folder\n", encoding="utf-8")
+            me = f"{os.getpid()} {_pid_start(os.getpid())}"
+            (self.path / MARKER).write_text(f"singval run folder\nstaged by pid {me}\n", encoding="utf-8")
         except OSError as exc:
             if self.path.is_dir():
                 self.discard()
             raise output_error(self.out, exc) from None
+        remove_dead_staging(self.out, keep=self.path)
 
     def discard(self) -> None:
         """Delete the staging folder (after a failure or interruption)."""

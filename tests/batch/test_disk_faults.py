@@ -13,6 +13,7 @@ import os
 import shutil
 import sqlite3
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -164,3 +165,23 @@ def test_corrupt_and_newer_databases_are_left_untouched(tmp_path):
     assert "claims" not in {r[0] for r in con.execute("SELECT name FROM sqlite_master")}
     con.close()
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_staging_of_a_killed_run_is_removed_by_the_next_run(tmp_path):
+    """``kill -9`` mid-run leaves the hidden staging folder; the next run to the same --out removes it, and
+    leaves alone a staging folder whose process still runs (another run writing there now)."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    out = tmp_path / "run"
+    stale = tmp_path / ".run.partial-dead1234"
+    stale.mkdir()
+    (stale / folder_mod.MARKER).write_text(f"singval run folder\nstaged by pid {dead.pid} 1\n")
+    (stale / "run.log").write_text("half")
+    live = tmp_path / ".run.partial-live1234"
+    live.mkdir()
+    (live / folder_mod.MARKER).write_text(f"singval run folder\nstaged by pid {os.getpid()} "
+                                          f"{folder_mod._pid_start(os.getpid())}\n")
+    r = cli("run", BAR, *TINY_RUN, "--out", out, "--quiet")
+    assert r.exit_code == 0, r.output
+    assert not stale.exists() and live.is_dir() and (out / "result.json").is_file()
+    assert (out / folder_mod.MARKER).read_text().startswith("singval run folder")
