@@ -50,6 +50,10 @@ PHASE1_MARGIN = 1e-3
 #: goes to slack at once, the prox no longer depends on ρ)
 PHASE1_RHO = 0.1
 
+#: iterations between checks of the map's own slack (an SVD and an eigvalsh of every element: checked at
+#: every residual test they were 30 % of the time on a 3.9k-tet region)
+SLACK_CHECK_EVERY = 25
+
 
 def _water_level(lam: Array, c: Array) -> Array:
     """``u`` with ``Σ_i max(u - λ_i, 0) = c`` (λ (m, d) ascending, c (m,) >= 0)."""
@@ -217,7 +221,6 @@ class AdmmPhase1(AdmmSolver):
         fixed_bounds = self.kind == "bi"
         status = "optimal_inaccurate"
         r_pri = r_dual = np.inf
-        slack_total = np.inf
         it = 0
         A = (self.D @ x).reshape(m, d, d)
         slack = self._slack_of(A, R, k_work)
@@ -259,11 +262,11 @@ class AdmmPhase1(AdmmSolver):
                 self.U3 += A3 - self.Z3
             if it % opt.check_every and it < self.max_iters:
                 continue
-            slack = self._slack_of(A, R, k_work)
-            slack_total = float(slack.sum())
-            if slack_total == 0.0 and np.all(np.linalg.det(A) > 0):
-                status = "optimal"  # the map itself is feasible: that is all phase-I is for
-                break
+            if it % SLACK_CHECK_EVERY == 0 or it >= self.max_iters:
+                slack = self._slack_of(A, R, k_work)
+                if not slack.any() and np.all(np.linalg.det(A) > 0):
+                    status = "optimal"  # the map itself is feasible: that is all phase-I is for
+                    break
             dZ = (self.Z1 - Z1_old) + (self.Z2 - Z2_old)
             Usum = self.U1 + self.U2
             res = np.maximum(np.sqrt(np.sum((A - self.Z1) ** 2, axis=(1, 2))),
@@ -282,6 +285,7 @@ class AdmmPhase1(AdmmSolver):
                 break
             if self.adapt and it % self.adapt == 0:
                 self._balance(r_pri / scale, r_dual / dual_scale)
+        slack = self._slack_of(A, R, k_work)
         self.last_slack = slack
         return self._stats(x, slack, status, it, t0, r_pri, r_dual)
 
