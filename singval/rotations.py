@@ -8,7 +8,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from singval.errors import ParameterValueError, ShapeError
 
-__all__ = ["polar", "project_to_rotations", "geodesic_angle", "is_rotation"]
+__all__ = ["polar", "project_to_rotations", "geodesic_angle", "is_rotation", "rotation_defects"]
 
 
 def _as_square_stack(A: ArrayLike, name: str = "A") -> NDArray[np.float64]:
@@ -92,6 +92,27 @@ def geodesic_angle(R1: ArrayLike, R2: ArrayLike) -> NDArray[np.float64]:
     return np.arctan2(sin2, cos_)
 
 
+def rotation_defects(R: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """How far each matrix is from a rotation: ``max |RᵀR − I|`` and ``det R``.
+
+    A matrix is a rotation within ``atol`` when the first is ``<= atol`` and ``|det R − 1| <= atol``
+    (the rotation apps' input test and the config's ``matrix:`` check, ``singval.options.ROTATION_ATOL``).
+
+    Parameters
+    ----------
+    R : array_like, shape (..., d, d)
+
+    Returns
+    -------
+    orth : ndarray, shape (...)
+    det : ndarray, shape (...)
+    """
+    R = _as_square_stack(R, "R")
+    d = R.shape[-1]
+    orth = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(d)).max(axis=(-2, -1))
+    return orth, np.linalg.det(R)
+
+
 def is_rotation(R: ArrayLike, atol: float = 1e-6) -> NDArray[np.bool_]:
     """Whether each matrix is a rotation: ``R^T R = I`` within ``atol`` and ``det R > 0``.
 
@@ -104,7 +125,5 @@ def is_rotation(R: ArrayLike, atol: float = 1e-6) -> NDArray[np.bool_]:
     -------
     ndarray of bool, shape (...)
     """
-    R = _as_square_stack(R, "R")
-    d = R.shape[-1]
-    err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(d)).max(axis=(-2, -1))
-    return (err <= atol) & (np.linalg.det(R) > 0)
+    err, det = rotation_defects(R)
+    return (err <= atol) & (det > 0)

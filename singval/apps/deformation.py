@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from typing import Literal
 
 import cvxpy as cp
 import numpy as np
@@ -19,13 +18,15 @@ from singval.energies import ENERGIES, positional
 from singval.errors import BoundError, SingvalError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
+from singval.names import Constraint, values
+from singval.options import CERTIFY, DEFORMATION, DEFORMATION_LOOP, SOLVER
+from singval.options.mesh_apps import Init
 from singval.solvers.presets import resolve_preset
 
 __all__ = ["deform", "ENERGY_NAMES", "CONSTRAINT_NAMES"]
 
 ENERGY_NAMES = tuple(ENERGIES)
-CONSTRAINT_NAMES = ("bi", "bsi", "bcd")
-Init = Literal["rest", "aaap", "arap"]
+CONSTRAINT_NAMES = values(Constraint)
 
 
 def _energy(fmap: SimplicialMap, name: str) -> cp.Expression:
@@ -100,18 +101,18 @@ def deform(
     T: ArrayLike,
     handles: Sequence[Handle],
     *,
-    energy: str = "arap",
+    energy: str = DEFORMATION.energy,
     constraint: str | Sequence[tuple[str, float]] | None = None,
     k: float | None = None,
-    init: Init | ArrayLike = "rest",
+    init: Init | ArrayLike = DEFORMATION.init,
     soft_handles: float | None = None,
-    solver: str | None = None,
+    solver: str | None = SOLVER.name,
     solver_options: dict | None = None,
-    max_iters: int = 50,
-    tol: float | None = None,
-    preset: str = "default",
-    phase1: str = "auto",
-    rtol: float = 1e-4,
+    max_iters: int = DEFORMATION_LOOP.max_iters,
+    tol: float | None = DEFORMATION_LOOP.tol,
+    preset: str = SOLVER.tolerance,
+    phase1: str = DEFORMATION_LOOP.phase1,
+    rtol: float = CERTIFY.rtol,
     progress: Callable[[dict], None] | None = None,
     tolerance: str | None = None,
 ) -> MapResult:

@@ -20,6 +20,7 @@ from singval.energies import dirichlet
 from singval.errors import BoundError, InfeasibleError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
+from singval.options import CERTIFY, EQC, EQC_LOOP, SOLVER
 from singval.solvers.presets import resolve_preset
 
 __all__ = ["extremal_quasiconformal"]
@@ -30,18 +31,18 @@ def extremal_quasiconformal(
     T: ArrayLike,
     handles: Sequence[Handle],
     *,
-    k0: float = 50.0,
-    k_tol: float = 1e-2,
-    max_outer: int = 30,
-    max_iters: int = 30,
-    energy_budget: float = 10.0,
-    early_reset: bool = True,
-    init: Init | ArrayLike = "rest",
-    solver: str | None = None,
+    k0: float = EQC.k0,
+    k_tol: float = EQC.k_tol,
+    max_outer: int = EQC.max_outer,
+    max_iters: int = EQC_LOOP.max_iters,
+    energy_budget: float = EQC.energy_budget,
+    early_reset: bool = EQC.early_reset,
+    init: Init | ArrayLike = EQC.init,
+    solver: str | None = SOLVER.name,
     solver_options: dict | None = None,
-    tol: float | None = None,
-    preset: str = "default",
-    rtol: float = 1e-4,
+    tol: float | None = EQC_LOOP.tol,
+    preset: str = SOLVER.tolerance,
+    rtol: float = CERTIFY.rtol,
     progress: Callable[[dict], None] | None = None,
     tolerance: str | None = None,
 ) -> MapResult:

@@ -26,13 +26,15 @@ from singval.display import facts_html, facts_repr
 from singval.errors import BoundError, MeshError, SingvalError
 from singval.mesh import element_differentials, load_surface
 from singval.metrics import certify
+from singval.names import IcpMethod, values
+from singval.options import CERTIFY, ENCLOSING, ICP, SOLVER
 from singval.solvers.presets import resolve_preset
 
 __all__ = ["register_surfaces", "IcpResult", "METHODS"]
 
 log = logging.getLogger("singval.icp")
 
-METHODS = ("bsi", "baseline", "amberg")
+METHODS = values(IcpMethod)
 SurfaceInput = tuple[ArrayLike, ArrayLike] | str | os.PathLike
 
 
@@ -191,34 +193,34 @@ def register_surfaces(
     source: SurfaceInput,
     target: SurfaceInput,
     *,
-    method: Literal["bsi", "baseline", "amberg"] = "bsi",
-    k_max: float = 1.5,
-    delta: float = 0.05,
-    n_iterations: int | None = None,
-    extra_iterations: int = 5,
-    inner_iterations: int = 2,
-    lambda_f: float = 1.0,
-    lambda_s: float = 1e-3,
-    lambda_r_max: float = 1.0,
-    lambda_r_min: float = 1e-4,
-    delta_r: float = 2.0,
+    method: IcpMethod | str = ICP.method,
+    k_max: float = ICP.k_max,
+    delta: float = ICP.delta,
+    n_iterations: int | None = ICP.n_iterations,
+    extra_iterations: int = ICP.extra_iterations,
+    inner_iterations: int = ICP.inner_iterations,
+    lambda_f: float = ICP.lambda_f,
+    lambda_s: float = ICP.lambda_s,
+    lambda_r_max: float = ICP.lambda_r_max,
+    lambda_r_min: float = ICP.lambda_r_min,
+    delta_r: float = ICP.delta_r,
     correspondence: CorrespondenceOptions | dict | None = None,
-    features: None | str | tuple[ArrayLike, ArrayLike] = None,
-    hks_times: int = 8,
-    enclosing: Literal["voxel", "offset"] = "voxel",
-    resolution: int | None = None,
-    max_tets: int = 3000,
-    offset: float = 0.02,
-    edge_length_fac: float = 0.06,
+    features: None | str | tuple[ArrayLike, ArrayLike] = ICP.features,
+    hks_times: int = ICP.hks_times,
+    enclosing: Literal["voxel", "offset"] = ENCLOSING.method,
+    resolution: int | None = ENCLOSING.resolution,
+    max_tets: int = ENCLOSING.max_tets,
+    offset: float = ENCLOSING.offset,
+    edge_length_fac: float = ENCLOSING.edge_length_fac,
     mesh: tuple[ArrayLike, ArrayLike] | None = None,
-    rigid: Literal["pca", "centroid", "identity", "none"] | Similarity = "pca",
-    rescale: bool = False,
-    max_scale_ratio: float = 3.0,
-    solver: str | None = None,
+    rigid: Literal["pca", "centroid", "identity", "none"] | Similarity = ICP.rigid,
+    rescale: bool = ICP.rescale,
+    max_scale_ratio: float = ICP.max_scale_ratio,
+    solver: str | None = SOLVER.name,
     solver_options: dict | None = None,
-    preset: str = "default",
-    amberg_steps: Sequence[Sequence[float]] | None = None,
-    rtol: float = 1e-4,
+    preset: str = SOLVER.tolerance,
+    amberg_steps: Sequence[Sequence[float]] | None = ICP.amberg_steps,
+    rtol: float = CERTIFY.rtol,
     progress: Callable[[dict], None] | None = None,
     tolerance: str | None = None,
 ) -> IcpResult:

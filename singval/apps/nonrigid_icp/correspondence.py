@@ -26,65 +26,15 @@ of each direction are normalised to sum to ``1 − target_share`` and ``target_s
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from singval.apps.nonrigid_icp.geometry import ClosestPoints, closest_points, vertex_normals
 from singval.errors import SingvalError
+from singval.options.icp import CorrespondenceOptions
 
 __all__ = ["CorrespondenceOptions", "Correspondences", "find_correspondences", "fit_blocks"]
-
-
-@dataclass
-class CorrespondenceOptions:
-    """How pairs are found, rejected and weighted.
-
-    Attributes
-    ----------
-    mode : {"point", "plane"}
-        Forward metric: point-to-point, or point-to-plane blended with ``plane_blend`` of point-to-point.
-    plane_blend : float
-        Share of point-to-point in ``"plane"`` mode (keeps the tangential directions determined).
-    target_share : float
-        Total weight of the backward (target → source) pairs; 0 disables them.
-    reject_distance : float or None
-        Distance cut-off relative to the source's bounding-box diagonal (the loops work in a
-        frame where that diagonal is 1).
-    reject_factor : float or None
-        Also reject pairs farther than this multiple of the median pair distance (off by
-        default: measured on the bent bone, 3 × median kept the bent ends from ever being
-        pulled in, fit RMS 0.83% vs 0.33% of the diagonal without it).
-    reject_angle : float or None
-        Reject pairs whose unit normals differ by more than this many degrees.
-    reject_boundary : bool
-        Reject closest points on boundary edges.
-    feature_sigma : float or None
-        Width of the feature weight ``exp(−|f − f'|² / (2σ²))``; None: the median feature distance.
-    """
-
-    mode: Literal["point", "plane"] = "plane"
-    plane_blend: float = 0.1
-    target_share: float = 0.5
-    reject_distance: float | None = 0.1
-    reject_factor: float | None = None
-    reject_angle: float | None = 60.0
-    reject_boundary: bool = True
-    feature_sigma: float | None = None
-
-    def check(self) -> None:
-        """Raise :class:`SingvalError` on an invalid setting."""
-        if self.mode not in ("point", "plane"):
-            raise SingvalError(f"correspondence mode must be 'point' or 'plane'; got {self.mode!r}.")
-        if not 0.0 <= self.plane_blend <= 1.0:
-            raise SingvalError(f"plane_blend must be in [0, 1]; got {self.plane_blend}.")
-        if not 0.0 <= self.target_share < 1.0:
-            raise SingvalError(f"target_share must be in [0, 1); got {self.target_share}.")
-        for name in ("reject_distance", "reject_factor", "reject_angle", "feature_sigma"):
-            v = getattr(self, name)
-            if v is not None and not (np.isfinite(v) and v > 0):
-                raise SingvalError(f"{name} must be positive (or None to disable); got {v}.")
 
 
 @dataclass

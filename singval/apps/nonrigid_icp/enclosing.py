@@ -35,6 +35,7 @@ from scipy.spatial import cKDTree
 from singval.apps.nonrigid_icp.geometry import bbox_diagonal, closest_points, vertex_normals
 from singval.errors import MeshError
 from singval.mesh import bar, cached_tetrahedralize, remove_unused_vertices, validate
+from singval.options import ENCLOSING
 
 __all__ = ["EnclosingMesh", "enclosing_mesh", "Embedding", "embed"]
 
@@ -63,8 +64,9 @@ class EnclosingMesh:
     spacing: float
 
 
-def enclosing_mesh(V: ArrayLike, F: ArrayLike, *, method: EnclosingMethod = "voxel", resolution: int | None = None,
-                   max_tets: int = 3000, offset: float = 0.02, edge_length_fac: float = 0.06,
+def enclosing_mesh(V: ArrayLike, F: ArrayLike, *, method: EnclosingMethod = ENCLOSING.method,
+                   resolution: int | None = ENCLOSING.resolution, max_tets: int = ENCLOSING.max_tets,
+                   offset: float = ENCLOSING.offset, edge_length_fac: float = ENCLOSING.edge_length_fac,
                    cache_dir: str | None = None) -> EnclosingMesh:
     """A tet mesh M enclosing the triangle surface ``(V, F)``.
 

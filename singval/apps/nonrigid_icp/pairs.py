@@ -24,12 +24,14 @@ from scipy.spatial.transform import Rotation
 
 from singval.apps.nonrigid_icp.geometry import as_surface, bbox_diagonal, closest_points
 from singval.errors import MeshError, SingvalError
+from singval.names import IcpDeformation, IcpSource, values
+from singval.options import PAIR, SOURCE_FACES
 
 __all__ = ["SOURCES", "DEFORMATIONS", "load_source", "Deformation", "make_deformation", "RegistrationPair",
            "make_pair", "sample_mesh_path"]
 
-SOURCES = ("bone", "cow", "bunny", "sphere")
-DEFORMATIONS = ("bend", "twist", "random")
+SOURCES = values(IcpSource)
+DEFORMATIONS = values(IcpDeformation)
 
 
 def sample_mesh_path(name: str) -> str:
@@ -76,7 +78,7 @@ def _load(name: str, faces: int) -> tuple[NDArray, NDArray]:
     return V, F
 
 
-def load_source(name: str, faces: int = 4000) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def load_source(name: str, faces: int = SOURCE_FACES) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """A bundled source surface, decimated to at most ``faces`` triangles (0: as shipped).
 
     Parameters
@@ -223,9 +225,11 @@ class RegistrationPair:
     info: dict = field(default_factory=dict)
 
 
-def make_pair(source: str | tuple[NDArray, NDArray], deformation: str, *, seed: int = 0, strength: float = 1.0,
-              noise: float = 0.002, resample: float = 1.25, missing: float = 0.12, rotation_deg: float = 25.0,
-              translation: float = 0.1, faces: int = 4000, name: str | None = None) -> RegistrationPair:
+def make_pair(source: str | tuple[NDArray, NDArray], deformation: str, *, seed: int = PAIR.seed,
+              strength: float = PAIR.strength, noise: float = PAIR.noise, resample: float = PAIR.resample,
+              missing: float = PAIR.missing, rotation_deg: float = PAIR.rotation_deg,
+              translation: float = PAIR.translation, faces: int = SOURCE_FACES, name: str | None = None
+              ) -> RegistrationPair:
     """A registration pair with known correspondence.
 
     Parameters

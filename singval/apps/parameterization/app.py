@@ -37,6 +37,7 @@ from singval.energies import dirichlet, distance_to
 from singval.errors import BoundError, InfeasibleError
 from singval.iterate import solve
 from singval.maps import SimplicialMap
+from singval.options import CERTIFY, PARAM, PARAM_LOOP, SOLVER
 from singval.solvers.presets import resolve_preset
 
 __all__ = ["Prepared", "distance_to", "feasible_start", "initial_map", "parameterize", "prepare", "timing_summary"]
@@ -151,22 +152,22 @@ def _violation(A: NDArray[np.float64], k: float) -> float:
 def parameterize(
     source: str | Any,
     *,
-    edge_length_fac: float = 0.05,
-    max_faces: int | None = None,
+    edge_length_fac: float = PARAM.edge_length_fac,
+    max_faces: int | None = PARAM.max_faces,
     tetwild_options: dict | None = None,
-    k: float = 3.0,
-    solver: str | None = None,
-    max_iters: int = 20,
-    init_max_iters: int = 20,
-    phase1_max_iters: int = 30,
-    phase1_solver: str | None = None,
-    tol: float | None = None,
-    preset: str = "default",
+    k: float = PARAM.k,
+    solver: str | None = SOLVER.name,
+    max_iters: int = PARAM_LOOP.max_iters,
+    init_max_iters: int = PARAM_LOOP.init_max_iters,
+    phase1_max_iters: int = PARAM_LOOP.phase1_max_iters,
+    phase1_solver: str | None = PARAM_LOOP.phase1_solver,
+    tol: float | None = PARAM_LOOP.tol,
+    preset: str = SOLVER.tolerance,
     solver_options: dict | None = None,
-    balance_steps: int = 0,
-    init: str = "asap",
-    rtol: float = 1e-4,
-    cache: bool = True,
+    balance_steps: int = PARAM.balance_steps,
+    init: str = PARAM.init,
+    rtol: float = CERTIFY.rtol,
+    cache: bool = PARAM.cache,
     cache_dir: str | None = None,
     name: str | None = None,
     progress: Callable[[dict], None] | None = None,

@@ -27,6 +27,7 @@ from singval.apps.parameterization.sources import (
 from singval.apps.parameterization.sphere import spherical_embedding
 from singval.errors import MeshError, SingvalError
 from singval.maps import SimplicialMap
+from singval.options import PARAM
 
 __all__ = ["Prepared", "initial_map", "prepare"]
 
@@ -171,8 +172,9 @@ def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, 
                     + ")") from first
 
 
-def prepare(source: str | Any, *, edge_length_fac: float = 0.05, max_faces: int | None = None,
-            tetwild_options: dict | None = None, balance_steps: int = 0, init: str = "asap", cache: bool = True,
+def prepare(source: str | Any, *, edge_length_fac: float = PARAM.edge_length_fac,
+            max_faces: int | None = PARAM.max_faces, tetwild_options: dict | None = None,
+            balance_steps: int = PARAM.balance_steps, init: str = PARAM.init, cache: bool = PARAM.cache,
             cache_dir: str | None = None, name: str | None = None) -> Prepared:
     """Steps 1–3: load, check, tetrahedralise, normalise, lay the boundary on the cube, harmonic map.
 

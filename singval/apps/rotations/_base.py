@@ -14,19 +14,21 @@ from scipy.spatial.transform import Rotation
 from singval.atoms import Anchor, sigma_min
 from singval.errors import ParameterValueError, ShapeError
 from singval.iterate import Result, solve
+from singval.options.rotations import ROTATION_ATOL, ROTATION_LOOP
 from singval.rotations import project_to_rotations
 
 log = logging.getLogger("singval.apps.rotations")
 
-#: Inputs count as rotations when ``max |RᵀR − I| <= ROTATION_ATOL`` and ``|det R − 1| <= ROTATION_ATOL``.
-ROTATION_ATOL = 1e-6
+# Inputs count as rotations when max |RᵀR − I| <= ROTATION_ATOL and |det R − 1| <= ROTATION_ATOL
+# (singval.options.ROTATION_ATOL, the config's matrix: check too).
 
 #: Loop settings for accurate interior-point solvers: stop on the step only. The re-anchoring
 #: converges linearly here (factor ≈ 0.2 per solve); the objective changes quadratically in the
 #: remaining error, so the default objective test stops ~1e-2° short of SLERP.
-_IPM_LOOP: dict[str, Any] = {"tol": 1e-13, "step_tol": 1e-6, "max_iters": 100, "anchor_mode": "constant"}
+_IPM_LOOP: dict[str, Any] = {"tol": 1e-13, "step_tol": 1e-6, "max_iters": ROTATION_LOOP.max_iters,
+                              "anchor_mode": "constant"}
 #: First-order solvers (SCS) cannot resolve steps of 1e-6: keep singval's own per-solver defaults.
-_FIRST_ORDER_LOOP: dict[str, Any] = {"max_iters": 100, "anchor_mode": "constant"}
+_FIRST_ORDER_LOOP: dict[str, Any] = {"max_iters": ROTATION_LOOP.max_iters, "anchor_mode": "constant"}
 _FIRST_ORDER = {"SCS"}
 
 _DEFAULT_SOLVER = "CLARABEL"

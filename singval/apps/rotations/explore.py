@@ -15,6 +15,7 @@ from singval.apps.rotations._base import Array, _as_rotations
 from singval.apps.rotations.karcher import KarcherSolution, _uniqueness_warning, enclosing_radius, karcher_mean
 from singval.display import facts_html, facts_repr
 from singval.errors import ShapeError
+from singval.options.rotations import EXPLORE
 from singval.rotations import geodesic_angle
 
 
@@ -228,11 +229,11 @@ def border_deviation(grid: ArrayLike, corners: ArrayLike | Rotation) -> dict[str
 
 def explore(
     corners: ArrayLike | Rotation,
-    shape: tuple[int, int] = (5, 5),
+    shape: tuple[int, int] = EXPLORE.shape,
     *,
-    n_links: int = 5,
+    n_links: int = EXPLORE.n_links,
     solver: str | None = None,
-    warm_start: bool = True,
+    warm_start: bool = EXPLORE.warm_start,
     return_result: bool = False,
     **loop_options: Any,
 ) -> Array | ExploreResult:

@@ -24,6 +24,7 @@ from singval.apps.rotations._base import (
 from singval.display import facts_html, facts_repr
 from singval.errors import ShapeError, SingvalError
 from singval.iterate import Result
+from singval.options.rotations import GEODESIC
 from singval.rotations import project_to_rotations
 
 
@@ -80,10 +81,10 @@ class GeodesicSolution:
 def geodesic(
     Ga: ArrayLike | Rotation,
     Gb: ArrayLike | Rotation,
-    n_segments: int,
+    n_segments: int = GEODESIC.n_segments,
     *,
     solver: str | None = None,
-    batch: Literal["auto", "joint", "loop"] = "auto",
+    batch: Literal["auto", "joint", "loop"] = GEODESIC.batch,
     return_result: bool = False,
     **loop_options: Any,
 ) -> Array | Rotation | GeodesicSolution:

@@ -24,6 +24,7 @@ from singval.apps.rotations._base import (
 from singval.apps.rotations.geodesic import GeodesicSolution, geodesic
 from singval.display import facts_html, facts_repr
 from singval.errors import ParameterValueError, ShapeError, SingvalError
+from singval.options.rotations import KARCHER
 from singval.rotations import geodesic_angle, project_to_rotations
 
 
@@ -151,7 +152,7 @@ def karcher_mean(
     rotations: ArrayLike | Rotation,
     weights: ArrayLike | None = None,
     *,
-    n_links: int = 5,
+    n_links: int = KARCHER.n_links,
     solver: str | None = None,
     init: Literal["paper"] | ArrayLike = "paper",
     return_result: bool = False,
