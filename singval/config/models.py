@@ -5,7 +5,7 @@ anything. Each application's model lives in its own module (:mod:`~singval.confi
 :mod:`~singval.config.quasiconformal`, :mod:`~singval.config.rotations`, :mod:`~singval.config.parameterization`,
 :mod:`~singval.config.icp`; shared keys in :mod:`~singval.config.common` and :mod:`~singval.config.mesh`); the
 apps' options come from :mod:`singval.options`, so defaults, bounds and docs are declared once. This module
-gathers them: :data:`APP_MODELS`, the union :data:`AppConfig` and its JSON schema (:func:`app_schema`).
+gathers them: :data:`APP_MODELS` and the union :data:`AppConfig` (its JSON schema: :mod:`singval.config.schema`).
 
 Adding an application means adding a module with its model (deriving from :class:`RunConfigBase` or
 :class:`MeshAppConfig`, with ``app: Literal["<name>"]``), listing it in :data:`APP_MODELS` and :data:`AppConfig`,
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Union
 
-from pydantic import Field, TypeAdapter
+from pydantic import Field
 
 from singval.config.common import (
     Bound,
@@ -125,7 +125,6 @@ __all__ = [
     "SolverSpec",
     "TetWildSpec",
     "TransformSpec",
-    "app_schema",
 ]
 
 _LoopKeys: Any = options_model(DeformationLoopOptions, "_LoopKeys", module=__name__, skip=("phase1",))
@@ -144,8 +143,3 @@ APP_MODELS: tuple[type[RunConfigBase], ...] = (DeformationConfig, Quasiconformal
 AppConfig = Annotated[Union[DeformationConfig, QuasiconformalConfig, RotationGeodesicConfig,  # noqa: UP007
                             KarcherMeanConfig, RotationExploreConfig, ParameterizationConfig, NonrigidIcpConfig],
                       Field(discriminator="app")]
-
-
-def app_schema() -> dict[str, Any]:
-    """The JSON schema of every run config (the discriminated union on ``app``): ``TypeAdapter(AppConfig)``."""
-    return TypeAdapter(AppConfig).json_schema()

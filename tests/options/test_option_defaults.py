@@ -14,9 +14,10 @@ import pytest
 
 from singval import options as O
 from singval.config import models as M
+from singval.config.schema import run_schema
 from singval.options.spec import defaults
 
-SCHEMA = M.app_schema()
+SCHEMA = run_schema()
 
 
 def _plain(v: Any) -> Any:
