@@ -45,7 +45,7 @@ from singval.metrics.rotation_checks import (
     riemannian_means,
     slerp_path,
 )
-from singval.names import RunStatus
+from singval.names import LoopStatus, RunStatus
 from singval.runs.outputs import history_totals
 from singval.viz.frames import draw_frame, plot_explore, plot_geodesic, plot_karcher
 
@@ -177,7 +177,7 @@ def _status_and_notes(checks: dict, results: Sequence[tuple[str, Any]]) -> tuple
             rel = ">=" if name == "raw_sigma_min" else "<="
             notes.append(f"{name} = {ch['value']:.6g} fails {rel} {ch['limit']:g} ({ch['what']})")
     for stage, r in results:
-        if r.status != "converged":
+        if r.status != LoopStatus.CONVERGED:
             notes.append(f"{stage}: the re-anchoring loop ended with status {r.status!r} after {r.n_iterations} "
                          f"solves{' (' + r.message + ')' if r.message else ''}")
     for n in notes:
