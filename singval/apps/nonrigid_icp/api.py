@@ -189,6 +189,42 @@ def _features(features, S: Surface, T: Surface, hks_times: int) -> tuple[NDArray
     return fs, ft
 
 
+def _check_schedule(method: str, k_max: float, delta: float, lambda_r_max: float, lambda_r_min: float,
+                    delta_r: float, lambda_f: float, lambda_s: float) -> None:
+    """Raise on an unknown method or a bad k / λ schedule (the checks of :func:`register_surfaces`)."""
+    if method not in METHODS:
+        raise SingvalError(f"Unknown method {method!r}; use one of {', '.join(METHODS)}.")
+    if not (isinstance(k_max, (int, float)) and math.isfinite(k_max) and k_max >= 1):
+        raise BoundError(f"k_max must be a finite number >= 1 (1 allows only similarities); got {k_max}.")
+    if not (math.isfinite(delta) and delta > 0):
+        raise BoundError(f"delta (the step of k) must be positive; got {delta}.")
+    if k_max == 1:
+        raise BoundError("k_max = 1 allows only global similarities, which the rigid alignment already gives; "
+                         "use k_max > 1 (e.g. 1.5).")
+    if not (lambda_r_max >= lambda_r_min > 0 and delta_r > 1):
+        raise BoundError(f"baseline schedule needs lambda_r_max >= lambda_r_min > 0 and delta_r > 1; got "
+                         f"{lambda_r_max}, {lambda_r_min}, {delta_r}.")
+    if lambda_f <= 0 or lambda_s < 0:
+        raise BoundError(f"lambda_f must be > 0 and lambda_s >= 0; got {lambda_f}, {lambda_s}.")
+
+
+def _initial_alignment(rigid: str | Similarity, S: Surface, T: Surface, rescale: bool) -> Similarity:
+    """The similarity taking the source into the target's frame (:func:`~.rigid.rigid_align`)."""
+    if isinstance(rigid, Similarity):
+        return rigid
+    if rigid == "none":
+        return Similarity.identity()
+    return rigid_align(S.V, S.F, T.V, T.F, init=rigid, scale=rescale)
+
+
+def _given_mesh(mesh: tuple[ArrayLike, ArrayLike]) -> EnclosingMesh:
+    """A caller's tet mesh used as M (validated)."""
+    from singval.mesh import validate
+
+    MV, MT = validate(np.asarray(mesh[0], dtype=float), np.asarray(mesh[1]), where="mesh (enclosing)")
+    return EnclosingMesh(MV, MT, "given", float("nan"))
+
+
 def register_surfaces(
     source: SurfaceInput,
     target: SurfaceInput,
@@ -301,20 +337,7 @@ def register_surfaces(
     """
     t_start = time.perf_counter()
     preset = resolve_preset(preset, tolerance, "register_surfaces")
-    if method not in METHODS:
-        raise SingvalError(f"Unknown method {method!r}; use one of {', '.join(METHODS)}.")
-    if not (isinstance(k_max, (int, float)) and math.isfinite(k_max) and k_max >= 1):
-        raise BoundError(f"k_max must be a finite number >= 1 (1 allows only similarities); got {k_max}.")
-    if not (math.isfinite(delta) and delta > 0):
-        raise BoundError(f"delta (the step of k) must be positive; got {delta}.")
-    if k_max == 1:
-        raise BoundError("k_max = 1 allows only global similarities, which the rigid alignment already gives; "
-                         "use k_max > 1 (e.g. 1.5).")
-    if not (lambda_r_max >= lambda_r_min > 0 and delta_r > 1):
-        raise BoundError(f"baseline schedule needs lambda_r_max >= lambda_r_min > 0 and delta_r > 1; got "
-                         f"{lambda_r_max}, {lambda_r_min}, {delta_r}.")
-    if lambda_f <= 0 or lambda_s < 0:
-        raise BoundError(f"lambda_f must be > 0 and lambda_s >= 0; got {lambda_f}, {lambda_s}.")
+    _check_schedule(method, k_max, delta, lambda_r_max, lambda_r_min, delta_r, lambda_f, lambda_s)
     if inner_iterations < 1 or (n_iterations is not None and n_iterations < 1) or extra_iterations < 0:
         raise SingvalError("n_iterations and inner_iterations must be >= 1, extra_iterations >= 0.")
     opt = correspondence if isinstance(correspondence, CorrespondenceOptions) else \
@@ -336,13 +359,7 @@ def register_surfaces(
 
     fs, ft = _features(features, S, T, hks_times)
 
-    # initial alignment (source -> target frame)
-    if isinstance(rigid, Similarity):
-        X = rigid
-    elif rigid == "none":
-        X = Similarity.identity()
-    else:
-        X = rigid_align(S.V, S.F, T.V, T.F, init=rigid, scale=rescale)
+    X = _initial_alignment(rigid, S, T, rescale)  # source -> target frame
     # normalised frame: the aligned source's centroid at 0, its bounding-box diagonal 1
     SA = X.apply(S.V)
     centre = SA.mean(axis=0)
@@ -352,14 +369,9 @@ def register_surfaces(
         return (Y - centre) / L
 
     # enclosing mesh, built in the source's own coordinates (so caches and voxels do not depend on the target)
-    if mesh is not None:
-        from singval.mesh import validate
-
-        MV, MT = validate(np.asarray(mesh[0], dtype=float), np.asarray(mesh[1]), where="mesh (enclosing)")
-        encl = EnclosingMesh(MV, MT, "given", float("nan"))
-    else:
-        encl = enclosing_mesh(S.V, S.F, method=enclosing, resolution=resolution, max_tets=max_tets, offset=offset,
-                              edge_length_fac=edge_length_fac)
+    encl = _given_mesh(mesh) if mesh is not None else enclosing_mesh(
+        S.V, S.F, method=enclosing, resolution=resolution, max_tets=max_tets, offset=offset,
+        edge_length_fac=edge_length_fac)
     emb = embed(encl.V, encl.T, S.V)
     ws = Workspace(MV=norm(X.apply(encl.V)), MT=encl.T, SV=norm(SA), SF=S.F, TV=norm(T.V), TF=T.F,
                    embedding=emb, corr=opt, source_features=fs, target_features=ft)
