@@ -49,7 +49,8 @@ def prepare_parameterization(cfg: ParameterizationConfig, *, source: str = "<con
 
 
 def _check_parameterization(cfg: ParameterizationConfig, source: str, lines: dict) -> None:
-    check_backend(cfg.loop.phase1_solver, at(source, lines, "loop", "phase1_solver"), "loop.phase1_solver")
+    if cfg.loop.phase1_solver is not None:  # null: the app's choice (after SINGVAL_ADMM its own, else CLARABEL)
+        check_backend(cfg.loop.phase1_solver, at(source, lines, "loop", "phase1_solver"), "loop.phase1_solver")
 
 
 @register("parameterization", prepare=prepare_parameterization, write=writer("param_outputs", "write_param_outputs"),
