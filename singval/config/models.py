@@ -73,8 +73,7 @@ from singval.config.rotations import (
     RotationPairSpec,
     RotationSpec,
 )
-from singval.options import DeformationLoopOptions
-from singval.options.mesh_apps import Init
+from singval.options.mesh_apps import Init, LoopOptions
 
 __all__ = [
     "APP_MODELS",
@@ -127,7 +126,7 @@ __all__ = [
     "TransformSpec",
 ]
 
-_LoopKeys: Any = options_model(DeformationLoopOptions, "_LoopKeys", module=__name__, skip=("phase1",))
+_LoopKeys: Any = options_model(LoopOptions, "_LoopKeys", module=__name__)
 
 
 class LoopSpec(_LoopKeys):

@@ -334,10 +334,7 @@ class KarcherMeanConfig(_KarcherKeys):
     rotations: Annotated[list[RotationSpec], Field(min_length=1)]
     weights: list[Annotated[float, Field(ge=0, allow_inf_nan=False)]] | None = None
 
-    @field_validator("rotations", mode="before")
-    @classmethod
-    def _stack(cls, v: Any) -> Any:
-        return _rotation_list(v)
+    _stack = field_validator("rotations", mode="before")(_rotation_list)
 
     @field_validator("weights")
     @classmethod
@@ -358,10 +355,7 @@ class RotationExploreConfig(_ExploreKeys):
     app: Literal["rotation_explore"]
     corners: list[RotationSpec]
 
-    @field_validator("corners", mode="before")
-    @classmethod
-    def _stack(cls, v: Any) -> Any:
-        return _rotation_list(v)
+    _stack = field_validator("corners", mode="before")(_rotation_list)
 
     @field_validator("corners")
     @classmethod

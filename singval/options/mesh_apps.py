@@ -11,7 +11,7 @@ from singval.names import Energy, Phase1Mode
 from singval.options.spec import option
 
 __all__ = ["DEFORMATION", "DEFORMATION_LOOP", "EQC", "EQC_LOOP", "DeformationLoopOptions", "DeformationOptions",
-           "EqcLoopOptions", "Init", "QuasiconformalOptions"]
+           "EqcLoopOptions", "Init", "LoopOptions", "QuasiconformalOptions"]
 
 #: Starting maps of the mesh apps.
 Init = Literal["rest", "aaap", "arap"]
@@ -26,12 +26,18 @@ class DeformationOptions:
 
 
 @dataclass(frozen=True)
-class DeformationLoopOptions:
-    """Re-anchoring loop limits of a deformation, and when to run phase-I."""
+class LoopOptions:
+    """Re-anchoring loop limits: ``max_iters`` solves, stop when the objective decreases by <= ``tol``."""
 
     max_iters: int = option(50, "Most solves of the re-anchoring loop.", ge=1)
     tol: float | None = option(None, "Stop when the objective decreases by at most this (relative); null: matched "
                                      "to the solver.", gt=0)
+
+
+@dataclass(frozen=True)
+class DeformationLoopOptions(LoopOptions):
+    """Re-anchoring loop limits of a deformation, and when to run phase-I."""
+
     phase1: Phase1Mode = option(Phase1Mode.AUTO, "When to run phase-I (slack repair of infeasible first anchors): "
                                                  "auto, always or never.")
 
@@ -50,12 +56,10 @@ class QuasiconformalOptions:
 
 
 @dataclass(frozen=True)
-class EqcLoopOptions:
+class EqcLoopOptions(LoopOptions):
     """Loop limits of each ``k`` step."""
 
     max_iters: int = option(30, "Most solves per k step.", ge=1)
-    tol: float | None = option(None, "Relative objective decrease that ends a k step; null: matched to the "
-                                     "solver.", gt=0)
 
 
 DEFORMATION = DeformationOptions()
