@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Mapping
+from enum import StrEnum
 from typing import Any
 
 __all__ = ["BOUND_KEYS", "call_kwargs", "check_bounds", "defaults", "option"]
@@ -31,7 +32,8 @@ def option(default: Any = _MISSING, doc: str = "", *, factory: Callable[[], Any]
     Parameters
     ----------
     default : object
-        The default (leave out, with ``factory=None``, for a required option).
+        The default (leave out, with ``factory=None``, for a required option); a :mod:`singval.names` member
+        is stored as its plain string, so results and dumps never hold enum members.
     doc : str
         One line for the schema's ``description`` and the docs.
     factory : callable, optional
@@ -46,6 +48,8 @@ def option(default: Any = _MISSING, doc: str = "", *, factory: Callable[[], Any]
     if unknown:
         raise TypeError(f"unknown bound(s) {sorted(unknown)}; use {', '.join(BOUND_KEYS)}")
     meta = {"doc": doc, "bounds": dict(bounds), "param": param}
+    if isinstance(default, StrEnum):  # a name from singval.names: the default is its plain string
+        default = str(default.value)
     if factory is not None:
         return dataclasses.field(default_factory=factory, metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
