@@ -1,9 +1,9 @@
 """The rotation applications (paper §6.3): geodesics (eq. 21), Karcher means (eq. 22), the Figure 11 grid.
 
 Rotations are written in one of scipy's ``Rotation.from_*`` forms and checked here (the runner turns them
-into matrices); a ``matrix:`` is checked by :func:`singval.rotations.rotation_defects`, the same test the
-rotation apps apply to their inputs (:data:`singval.options.ROTATION_ATOL`). The apps' keys
-(``n_segments``, ``batch``, ``n_links``, ``shape``, ``warm_start``, ``loop``) are
+into matrices); a ``matrix:`` is checked with the rotation apps' own rule and tolerance
+(:data:`singval.options.ROTATION_ATOL`; :func:`singval.rotations.rotation_defects` computes the same
+numbers). The apps' keys (``n_segments``, ``batch``, ``n_links``, ``shape``, ``warm_start``, ``loop``) are
 :mod:`singval.options.rotations` (defaults, bounds and docs there).
 """
 
@@ -55,15 +55,17 @@ Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 
 
 def _defects(m: list[list[float]]) -> tuple[float, float]:
-    """``(max |RᵀR - I|, det R)`` by :func:`singval.rotations.rotation_defects`, the apps' own test.
+    """``(max |RᵀR - I|, det R)`` of a 3x3 list of rows, in plain Python.
 
-    Imported here, when a ``matrix:`` is checked, not with the config layer: the only numpy in this layer
-    (a 3x3 determinant; see docs/architecture.md, decision "one source of truth per option").
+    The same numbers as :func:`singval.rotations.rotation_defects` (numpy; a test compares them), which this
+    layer may not import (DESIGN.md: config does not know numerics; ``tests/test_layering.py``).
     """
-    from singval.rotations import rotation_defects
-
-    orth, det = rotation_defects(m)
-    return float(orth), float(det)
+    orth = max(abs(sum(m[k][i] * m[k][j] for k in range(3)) - (1.0 if i == j else 0.0))
+               for i in range(3) for j in range(3))
+    det = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+           - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+           + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+    return orth, det
 
 
 def _from_python_rotation(v: Any) -> Any:
