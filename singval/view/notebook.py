@@ -1,10 +1,16 @@
 """``sv.show(result_or_folder)``: the run's scene inline in Jupyter (pyvista's trame backend), or a static
-PNG where no notebook front end is attached (a plain Python session, a notebook executed headless)."""
+PNG where no notebook front end is attached (a plain Python session, a notebook executed headless).
+
+The inline view is pyvista's trame backend in its ``client`` mode (vtk.js draws in the notebook's page, as in
+``singval view``)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +70,22 @@ def run_view_of(obj: Any) -> RunView:
                     f"{type(obj).__name__}. For a sv.solve() Result, show the mesh map you built it from.")
 
 
+@contextlib.contextmanager
+def _without_vtk_wasm() -> Iterator[None]:
+    """Hide trame-vtklocal from pyvista's Jupyter backend: enabling it downloads VTK's WebAssembly build from
+    the internet at run time, and the vtk.js view used here does not need it."""
+    name = "trame.widgets.vtklocal"
+    had, saved = name in sys.modules, sys.modules.get(name)
+    sys.modules[name] = None  # type: ignore[assignment]  # import -> ImportError, which pyvista skips
+    try:
+        yield
+    finally:
+        if had:
+            sys.modules[name] = saved  # type: ignore[assignment]
+        else:
+            sys.modules.pop(name, None)
+
+
 def _in_notebook() -> bool:
     try:
         from IPython import get_ipython
@@ -109,7 +131,8 @@ def show(obj: Any, *, field: str | None = None, show: str = "deformed", backend:
         require_view_packages()
     pl, _ = scene_plotter(run, SceneOptions(field=field, show=show), window_size=window_size)
     if backend == "trame":
-        return pl.show(jupyter_backend="trame", return_viewer=True)
+        with _without_vtk_wasm():
+            return pl.show(jupyter_backend="client", return_viewer=True)
     fd, name = tempfile.mkstemp(prefix="singval-show-", suffix=".png")
     os.close(fd)
     pl.screenshot(name)

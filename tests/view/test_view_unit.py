@@ -107,3 +107,19 @@ def test_show_static_png_outside_jupyter(bar_run):
         show(bar_run, field="nope")
     with pytest.raises(ViewError, match="run folder or a map result"):
         show(42)
+
+
+def test_show_in_a_kernel_gives_the_widget_and_fetches_nothing(bar_run):
+    """sv.show inside a Jupyter kernel: pyvista's trame (client, vtk.js) widget, and trame-vtklocal (which would
+    download VTK's WebAssembly build) stays unloaded."""
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(
+        f"import sys, singval as sv\nw = sv.show({str(bar_run)!r})\n"
+        "print(type(w).__name__, 'trame_vtklocal.module.wasm' in sys.modules)\nw")]
+    nbclient.NotebookClient(nb, timeout=300, kernel_name="python3").execute()
+    outs = nb.cells[0].outputs
+    text = "".join(o.get("text", "") for o in outs if o.get("output_type") == "stream" and o.get("name") == "stdout")
+    assert text.split()[-1] == "False", text
+    assert any("application/vnd.jupyter.widget-view+json" in o.get("data", {}) for o in outs), outs
