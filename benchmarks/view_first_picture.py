@@ -55,7 +55,8 @@ def main(argv: list[str] | None = None) -> int:
                 t = first_picture(folder, browser)
                 rows.append((size, n_tets, mb, i + 1, t, load))
                 print(f"{size}: {n_tets} tets, run {i + 1}: server {t['server_ready']:.2f} s, page -> picture "
-                      f"{t['page_to_picture']:.2f} s, total {t['total']:.2f} s (load {load:.1f})", flush=True)
+                      f"{t['page_to_picture']:.2f} s (Chromium CPU {t['chromium_cpu']:.2f} s), "
+                      f"total {t['total']:.2f} s (load {load:.1f})", flush=True)
         browser.close()
     lines = [
         "# `singval view`: first picture in the browser",
@@ -64,7 +65,9 @@ def main(argv: list[str] | None = None) -> int:
         "`singval view FOLDER --no-browser --port 0` as a process, Debian's headless Chromium (SwiftShader WebGL,",
         "vtk.js rendering in the page) driven by playwright; the canvas is polled until > 1 % of it is drawn.",
         "`server` = process start to the printed URL (imports, reading mesh.vtu, boundary surface);",
-        "`page` = page request to first picture (trame's JS, the scene sent over the websocket, WebGL draw).",
+        "`page` = page request to first picture (trame's JS, the scene sent over the websocket, WebGL draw);",
+        "`Chromium CPU` = CPU seconds of all Chromium processes over that span (incl. the test's screenshot polling",
+        "every 0.2 s and SwiftShader's software WebGL): on a loaded machine the least load-dependent figure.",
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores **shared with other sessions** (load = 1-min "
         f"load average when each run started), Python {platform.python_version()}. Run time "
@@ -72,12 +75,12 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Command: `python benchmarks/view_first_picture.py --repeats {args.repeats} --sizes {args.sizes}`",
         "",
-        "| size | tets | mesh.vtu MiB | run | server s | page → picture s | total s | load |",
-        "|---|---|---|---|---|---|---|---|",
+        "| size | tets | mesh.vtu MiB | run | server s | page → picture s | Chromium CPU s | total s | load |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for size, n, mb, i, t, load in rows:
         lines.append(f"| {size} | {n:,} | {mb:.1f} | {i} | {t['server_ready']:.2f} | {t['page_to_picture']:.2f} | "
-                     f"{t['total']:.2f} | {load:.1f} |")
+                     f"{t['chromium_cpu']:.2f} | {t['total']:.2f} | {load:.1f} |")
     for size in dict.fromkeys(r[0] for r in rows):
         sel = [r[4] for r in rows if r[0] == size]
         lines.append("")

@@ -182,11 +182,30 @@ def first_picture(folder: Path, browser, *, viewport=(1400, 900)) -> dict:
     with Viewer(folder) as srv:
         page = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]})
         try:
+            cpu0 = _browser_cpu()
             t0 = time.perf_counter()
             page.goto(srv.url)
             img = wait_for_picture(page)
             t1 = time.perf_counter()
+            cpu = _browser_cpu() - cpu0
         finally:
             page.close()
     return {"server_ready": srv.t_ready - srv.t_start, "page_to_picture": t1 - t0, "total": t1 - srv.t_start,
-            "foreground": float(foreground(img).mean())}
+            "foreground": float(foreground(img).mean()), "chromium_cpu": cpu}
+
+
+def _browser_cpu() -> float:
+    """CPU seconds (user + system) used so far by this process's Chromium children (NaN without psutil)."""
+    try:
+        import psutil
+    except ImportError:
+        return float("nan")
+    total = 0.0
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if "chrom" in p.name():
+                t = p.cpu_times()
+                total += t.user + t.system
+        except psutil.Error:
+            continue
+    return total
