@@ -189,7 +189,7 @@ class ViewerApp:
 
     def _scene(self, v3: Any, html: Any, vtk: Any) -> None:
         with v3.VRow(v_if="page == 'run'", classes="ma-0", no_gutters=True, style=f"height: {_HEIGHT};"):
-            with v3.VCol(cols=8, classes="d-flex flex-column", style=f"height: {_HEIGHT};"):
+            with v3.VCol(cols=8, classes="d-flex flex-column sv-scene-col", style=f"height: {_HEIGHT};"):
                 with html.Div(v_if="!fields.length", classes="pa-2 overflow-y-auto sv-frames"):
                     html.Div("this run has no mesh; its pictures:", classes="text-caption")
                     html.Img(v_for="p in pictures", key="p.caption", src=("p.src",), style="width: 100%;")

@@ -38,3 +38,30 @@ def make_big_run(folder: Path, counts: tuple[int, int, int] = COUNTS, bound: flo
         "distortion_bound": {"value": bound, "label": "bcd bound"},
         "mesh": {"dim": 3, "n_vertices": len(V), "n_elements": len(T)}, "files": ["result.json", "mesh.vtu"]})
     return folder
+
+
+def make_icp_like_run(folder: Path, steps: int = 4) -> Path:
+    """A small ``nonrigid_icp``-shaped run folder (no solve): the enclosing map ``mesh.vtu`` (isometric distortion
+    as cell data), ``target.vtu``, and ``sequence.npz`` moving the source (the box's boundary) from rest to the
+    twisted bar in ``steps`` steps; returns the folder."""
+    from singval.mesh import boundary_faces
+
+    V, T = bar(9, 4, 4)
+    U = twisted(V)
+    cert = certify(element_differentials(V, T, U), orientation=True)
+    iso = np.sqrt(cert.sigma_max / cert.sigma_min)
+    F = boundary_faces(T)
+    folder = Path(folder)
+    save(folder / "mesh.vtu", U, T, point_data={"rest": V}, cell_data={"isometric_distortion": iso,
+                                                                     "sigma_max": cert.sigma_max})
+    save(folder / "target.vtu", U + 0.05, F)
+    w = np.linspace(0.0, 1.0, steps)[:, None, None]
+    pos = (1 - w) * V[None] + w * U[None]
+    dist = np.stack([np.full(len(F), 1.0 + 0.5 * float(s)) for s in w[:, 0, 0]])
+    np.savez(folder / "sequence.npz", positions=pos.astype(np.float32), faces=F, distortion=dist.astype(np.float32),
+             labels=np.asarray([f"n = {i}" for i in range(steps)]))
+    write_json(folder / "result.json", {
+        "name": "icp_like", "app": "nonrigid_icp", "status": "certified", "solver": {"name": "none"},
+        "certificate": {"k_max": 1.5, "max_isometric_distortion": float(iso.max()), "flips": 0, "ok": True},
+        "mesh": {"dim": 3, "n_vertices": len(V), "n_elements": len(T)}})
+    return folder

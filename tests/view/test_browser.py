@@ -124,3 +124,22 @@ def test_first_picture_time_45k_tets(browser, big_run, record_property):
     print(f"\n45k tets: server ready {t['server_ready']:.2f} s, page -> picture {t['page_to_picture']:.2f} s, "
           f"process start -> picture {t['total']:.2f} s")
     assert t["foreground"] > 0.02
+
+
+def test_icp_step_slider_moves_the_source(browser, tmp_path):
+    from .bigrun import make_icp_like_run
+
+    folder = make_icp_like_run(tmp_path / "icp")
+    with Viewer(folder) as srv:
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(srv.url)
+        last = wait_for_picture(page)
+        assert page.locator(".sv-step").is_visible() and page.locator(".sv-target").is_visible()
+        assert page.locator(".sv-bound").inner_text().strip() == "bound 1.5"  # k_max on isometric distortion
+        page.locator(".sv-step .v-slider-thumb").first.focus()
+        page.keyboard.press("Home")  # step 0: the source at rest, coloured 1.0 instead of 2.0
+        first = poll(lambda: (lambda img: img if np.abs(img - last).max(axis=2).mean() > 2 else None)(
+            canvas_shot(page)), what="the picture to change with the ICP step")
+        assert (np.abs(first - last).max(axis=2) > 24).mean() > 0.01
+        poll(lambda: "n = 0" in page.inner_text(".sv-scene-col"), what="the step label n = 0")
+        page.close()
