@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 EXTRAS ?= dev,notebooks,dask,icp,docs,view
 
-.PHONY: venv demo test notebooks docs bench clean chromium
+.PHONY: venv demo test lint notebooks docs bench clean chromium
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -34,6 +34,11 @@ chromium:
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) >/dev/null 2>&1 || \
 	  echo "chromium could not be installed: the browser tests will be skipped"; \
 	else echo "no chromium and not root: the browser tests will be skipped (apt-get install chromium)"; fi
+
+# ruff (rules in pyproject.toml) and mypy (strict on the numerics packages, pyproject.toml [tool.mypy]);
+# both run, the target fails if either reports anything.
+lint: $(STAMP)
+	@rc=0; $(BIN)/ruff check singval tests benchmarks || rc=1; $(BIN)/mypy singval || rc=1; exit $$rc
 
 # Execute every notebook top to bottom (nbmake); a failing cell fails the target.
 notebooks: $(STAMP)

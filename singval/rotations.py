@@ -89,7 +89,7 @@ def geodesic_angle(R1: ArrayLike, R2: ArrayLike) -> NDArray[np.float64]:
     skew = np.stack([Q[..., 2, 1] - Q[..., 1, 2], Q[..., 0, 2] - Q[..., 2, 0], Q[..., 1, 0] - Q[..., 0, 1]], -1)
     sin2 = 0.5 * np.linalg.norm(skew, axis=-1)
     cos_ = 0.5 * (np.trace(Q, axis1=-2, axis2=-1) - 1.0)
-    return np.arctan2(sin2, cos_)
+    return np.asarray(np.arctan2(sin2, cos_), dtype=np.float64)
 
 
 def rotation_defects(R: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -110,7 +110,7 @@ def rotation_defects(R: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.floa
     R = _as_square_stack(R, "R")
     d = R.shape[-1]
     orth = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(d)).max(axis=(-2, -1))
-    return orth, np.linalg.det(R)
+    return np.asarray(orth, dtype=float), np.asarray(np.linalg.det(R), dtype=float)
 
 
 def is_rotation(R: ArrayLike, atol: float = 1e-6) -> NDArray[np.bool_]:
@@ -126,4 +126,4 @@ def is_rotation(R: ArrayLike, atol: float = 1e-6) -> NDArray[np.bool_]:
     ndarray of bool, shape (...)
     """
     err, det = rotation_defects(R)
-    return (err <= atol) & (det > 0)
+    return np.asarray((err <= atol) & (det > 0), dtype=np.bool_)

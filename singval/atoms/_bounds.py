@@ -14,6 +14,7 @@ def check_bound(other: object, atom_name: str, relation: str) -> None:
     Expressions that are not constants (variables, parameters without a value,
     ``k * sigma_min(A)``) are left to the solve-time checks.
     """
+    value: object
     if isinstance(other, cp.Expression):
         if not other.is_constant() or other.parameters():
             return

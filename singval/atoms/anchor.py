@@ -72,7 +72,8 @@ class Anchor(cp.Parameter):
     def bind(self, expr: cp.Expression) -> None:
         """Attach the anchor to ``expr`` (same shape). Rebinding to another expression is an error."""
         if tuple(expr.shape) != self.shape:
-            raise ShapeError(f"Anchor {self.name()} of shape {self.shape} cannot anchor an expression of shape {expr.shape}.")
+            raise ShapeError(f"Anchor {self.name()} of shape {self.shape} cannot anchor an expression of shape "
+                             f"{expr.shape}.")
         if self._expr is not None and self._expr is not expr:
             raise ShapeError(
                 f"Anchor {self.name()} already anchors another expression; create one Anchor per expression "
@@ -95,7 +96,7 @@ class Anchor(cp.Parameter):
                 f"Anchor {self.name()}: value is not a rotation (R^T R = I, det R = +1) at index {int(bad[0])} "
                 f"({bad.size} bad in all); use singval.rotations.project_to_rotations first."
             )
-        return val
+        return np.asarray(val, dtype=float)
 
     def __repr__(self) -> str:
         return f"Anchor(shape={self.shape}, name={self.name()!r})"

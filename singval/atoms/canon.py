@@ -24,12 +24,14 @@ from singval.atoms.sigma_min import SigmaMin
 __all__ = ["register_canonicalizers"]
 
 
-def _sigma_max_canon(expr: SigmaMax, args: list, solver_context=None):
+def _sigma_max_canon(expr: SigmaMax, args: list[cp.Expression],
+                     solver_context: object = None) -> tuple[cp.Variable, list[cp.Constraint]]:
     t = cp.Variable(expr.shape)
     return t, [sigma_max_lmi(args[0], t)]
 
 
-def _sigma_min_canon(expr: SigmaMin, args: list, solver_context=None):
+def _sigma_min_canon(expr: SigmaMin, args: list[cp.Expression],
+                     solver_context: object = None) -> tuple[cp.Variable, list[cp.Constraint]]:
     s = cp.Variable(expr.shape)
     return s, [sigma_min_lmi(args[0], s, expr.anchor)]
 

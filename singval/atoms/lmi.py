@@ -117,7 +117,8 @@ def sigma_max_lmi(A: cp.Expression, t: cp.Expression) -> cp.Constraint:
     m = int(np.prod(A.shape[:-2], dtype=int))
     P, Q = sigma_max_lmi_ops(m, d)
     M = P @ _flat(A) + Q @ _as_vector(t, m)
-    return cp.reshape(M, (*A.shape[:-2], 2 * d, 2 * d), order="C") >> 0
+    con: cp.Constraint = cp.reshape(M, (*A.shape[:-2], 2 * d, 2 * d), order="C") >> 0
+    return con
 
 
 def sigma_min_lmi(A: cp.Expression, s: cp.Expression, R: NDArray[np.float64] | cp.Expression) -> cp.Constraint:
@@ -140,10 +141,8 @@ def sigma_min_lmi(A: cp.Expression, s: cp.Expression, R: NDArray[np.float64] | c
     m = int(np.prod(A.shape[:-2], dtype=int))
     shift = scaled_identity_op(m, d) @ _as_vector(s, m)
     if isinstance(R, cp.Expression):
-        if R.ndim == 2:
-            RtA = _flat(R.T @ A)
-        else:
-            RtA = cp.hstack([_flat(R[j].T @ A[j]) for j in range(m)])
+        RtA = _flat(R.T @ A) if R.ndim == 2 else cp.hstack([_flat(R[j].T @ A[j]) for j in range(m)])
     else:
         RtA = anchored_product_op(np.asarray(R, dtype=float).reshape(m, d, d)) @ _flat(A)
-    return cp.reshape(RtA - shift, tuple(A.shape), order="C") >> 0
+    con: cp.Constraint = cp.reshape(RtA - shift, tuple(A.shape), order="C") >> 0
+    return con

@@ -62,7 +62,8 @@ class SigmaMax(Atom):
 
     def __le__(self, other: object) -> cp.constraints.Inequality:
         check_bound(other, "sigma_max", "<=")
-        return super().__le__(other)
+        out: cp.constraints.Inequality = super().__le__(other)
+        return out
 
 
 def sigma_max(A: cp.Expression) -> SigmaMax:

@@ -53,15 +53,18 @@ class SigmaMin(Atom):
             raise ShapeError(f"sigma_min needs a singval Anchor; got {type(self.anchor).__name__}.")
         if tuple(self.anchor.shape) != tuple(self.args[0].shape):
             raise ShapeError(
-                f"sigma_min: anchor of shape {self.anchor.shape} does not match the expression's shape {self.args[0].shape}."
+                f"sigma_min: anchor of shape {self.anchor.shape} does not match the expression's shape "
+                f"{self.args[0].shape}."
             )
         super().validate_arguments()
 
-    def get_data(self) -> list[Anchor]:
+    def get_data(self) -> list[Anchor]:  # type: ignore[override]  # cvxpy annotates the base as -> None
         return [self.anchor]
 
     def numeric(self, values: list[np.ndarray]) -> np.ndarray:
-        return anchored_minorant(values[0], self.anchor.value)
+        R = self.anchor.value
+        assert R is not None  # an Anchor always holds rotations (its value setter refuses None)
+        return anchored_minorant(values[0], R)
 
     def shape_from_args(self) -> tuple[int, ...]:
         return tuple(self.args[0].shape[:-2])
@@ -86,7 +89,8 @@ class SigmaMin(Atom):
 
     def __ge__(self, other: object) -> cp.constraints.Inequality:
         check_bound(other, "sigma_min", ">=")
-        return super().__ge__(other)
+        out: cp.constraints.Inequality = super().__ge__(other)
+        return out
 
 
 def sigma_min(A: cp.Expression, anchor: Anchor | ArrayLike | None = None) -> SigmaMin:

@@ -10,8 +10,9 @@ What a backend can do (phase-I, polish, rescue) comes from its declared
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import cvxpy as cp
 import numpy as np
@@ -52,7 +53,7 @@ def solve(
     phase1_max_iters: int = 50,
     phase1_tol: float | None = None,
     preset: str = "default",
-    solver_options: dict | None = None,
+    solver_options: dict[str, Any] | None = None,
     anchor_mode: Literal["auto"] | AnchorMode = "auto",
     objective_scale: float | Literal["auto"] = "auto",
     warm_start: bool = False,
@@ -174,7 +175,7 @@ class _SetUp:
     rewriter: Rewriter
     name: str
     backend: Backend
-    options: dict
+    options: dict[str, Any]
     tol: float
 
 
@@ -189,7 +190,7 @@ def _check_arguments(problem: cp.Problem, phase1: str) -> None:
 
 
 def _set_up(problem: cp.Problem, solver: str | None, anchor_mode: str, objective_scale: float | str,
-            preset: str, solver_options: dict | None, tol: float | None) -> _SetUp:
+            preset: str, solver_options: dict[str, Any] | None, tol: float | None) -> _SetUp:
     """Rewriter (anchor mode, objective scale), backend, solver options and loop tolerance."""
     rewriter = Rewriter(problem, anchor_mode="constant")
     if anchor_mode == "auto":
@@ -204,7 +205,7 @@ def _set_up(problem: cp.Problem, solver: str | None, anchor_mode: str, objective
     return _SetUp(rewriter, name, backend, options, loop_tolerance(name, preset) if tol is None else tol)
 
 
-def _phase1_sessions(driver: Driver, setup: _SetUp, verbose: bool):
+def _phase1_sessions(driver: Driver, setup: _SetUp, verbose: bool) -> Callable[[], Session]:
     """The factory of phase-I's session: the main one, or the one the main session names (default preset)."""
 
     def make() -> Session:
@@ -220,10 +221,10 @@ def _phase1_sessions(driver: Driver, setup: _SetUp, verbose: bool):
 def _finish(driver: Driver, setup: _SetUp, main: MainPhase, p1: Phase1, elapsed: float) -> Result:
     """The result; ``problem.value`` and ``problem.status`` set as CVXPY would."""
     problem, rewriter = driver.problem, setup.rewriter
-    objective = problem.objective.value
-    objective = float(objective) if objective is not None else float("nan")
+    value = problem.objective.value
+    objective = float(value) if value is not None else float("nan")
     problem._status = cp.OPTIMAL if main.status == "converged" else cp.OPTIMAL_INACCURATE
-    problem._value = objective
+    problem._value = objective  # type: ignore[assignment]  # private hook (tests/test_cvxpy_hooks.py)
     return Result(
         status=main.status,
         solver=setup.name,

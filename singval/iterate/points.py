@@ -27,10 +27,10 @@ def n_cones(rewriter: Rewriter) -> int:
 
 def anchored_values(rewriter: Rewriter) -> dict[int, np.ndarray]:
     """Current value of every anchored expression, by ``id`` of the expression, shape (..., d, d) each."""
-    values = {}
+    values: dict[int, np.ndarray] = {}
     for anchor in rewriter.anchors:
         expr = anchor.expr
-        if id(expr) not in values:
+        if expr is not None and id(expr) not in values:  # the Rewriter checked every anchor has one
             val = expr.value
             if val is not None:
                 values[id(expr)] = np.asarray(val, dtype=float)

@@ -49,7 +49,7 @@ class IterationRecord:
     setup_time: float | None = None
     solver_iterations: int | None = None
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """Plain-dict form (JSON-ready)."""
         return asdict(self)
 
@@ -76,7 +76,7 @@ class AtomCertificate:
     flips: int
     max_violation: float
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """Plain-dict form (JSON-ready)."""
         return asdict(self)
 
@@ -168,7 +168,7 @@ class Result:
     def _repr_html_(self) -> str:
         return facts_html("singval.Result", self.facts(), self.objective_history)
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (anchors left out; they can be large)."""
         return {
             "status": self.status,

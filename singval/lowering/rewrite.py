@@ -19,7 +19,7 @@ parameter times a variable grows quadratically with the stack).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import cvxpy as cp
 import numpy as np
@@ -182,10 +182,12 @@ class Rewriter:
             self._cached[phase1] = prob
         return prob
 
-    def _rw(self, node, memo: dict[int, object], extra: list[Constraint], phase1: bool):
+    def _rw(self, node: Any, memo: dict[int, Any], extra: list[Constraint], phase1: bool) -> Any:
+        """``node`` with atoms expanded and anchors replaced (a CVXPY expression, constraint or objective)."""
         key = id(node)
         if key in memo:
             return memo[key]
+        out: Any
         if isinstance(node, Anchor):
             out = node if self.anchor_mode == "parameter" else cp.Constant(node.value)
         elif isinstance(node, Leaf):
@@ -211,7 +213,12 @@ class Rewriter:
     def _expand_min(self, atom: SigmaMin, A: cp.Expression, extra: list[Constraint], phase1: bool) -> cp.Expression:
         exp = self.expansion(atom)
         level = exp.epigraph - exp.slack if phase1 else exp.epigraph
-        R = atom.anchor if self.anchor_mode == "parameter" else atom.anchor.value
+        R: np.ndarray | cp.Expression
+        if self.anchor_mode == "parameter":
+            R = atom.anchor
+        else:
+            assert atom.anchor.value is not None  # an Anchor always holds rotations (its setter refuses None)
+            R = np.asarray(atom.anchor.value, dtype=float)
         extra.append(sigma_min_lmi(A, level, R))
         return exp.epigraph
 

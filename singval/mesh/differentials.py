@@ -59,7 +59,7 @@ def signed_volumes(V: np.ndarray, T: np.ndarray) -> np.ndarray:
     """
     V, T = _check(V, T)
     d = V.shape[1]
-    return np.linalg.det(edge_matrices(V, T)) / math.factorial(d)
+    return np.asarray(np.linalg.det(edge_matrices(V, T)) / math.factorial(d), dtype=float)
 
 
 def element_volumes(V: np.ndarray, T: np.ndarray, normalize: bool = True) -> np.ndarray:
@@ -83,7 +83,7 @@ def element_volumes(V: np.ndarray, T: np.ndarray, normalize: bool = True) -> np.
             raise MeshError("the mesh has zero total volume, so volumes cannot be normalised; "
                             "check it with singval.mesh.validate.")
         vol = vol / total
-    return vol
+    return np.asarray(vol, dtype=float)
 
 
 def barycentric_gradients(V: np.ndarray, T: np.ndarray, *, rel_tol: float = 1e-12) -> np.ndarray:
@@ -150,7 +150,7 @@ def element_differentials(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> np.nda
         raise MeshError(f"U has shape {U.shape} but V has shape {V.shape}; U must hold one mapped "
                         "position per rest vertex.")
     G = barycentric_gradients(V, T)
-    return np.einsum("jka,jkb->jab", U[T], G)
+    return np.asarray(np.einsum("jka,jkb->jab", U[T], G), dtype=float)
 
 
 def differential_operator(V: np.ndarray, T: np.ndarray) -> sp.csr_matrix:

@@ -29,7 +29,7 @@ __all__ = ["ball", "bar", "cube", "grid_vertices", "rectangle", "square"]
 def _axis_params(counts: Sequence[int], spacing: float | Sequence[float],
                  origin: float | Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     d = len(counts)
-    for name, c in zip("xyz", counts):
+    for name, c in zip("xyz", counts, strict=False):  # 2 or 3 counts
         if int(c) != c or c < 2:
             raise MeshError(f"grid needs at least 2 vertices along every axis; got n{name} = {c}. "
                             "Pass an integer >= 2.")
@@ -85,12 +85,12 @@ _TRI = np.array([[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]]])  # (2, 3, 
 
 def _grid_simplices(counts: Sequence[int], pattern: np.ndarray) -> np.ndarray:
     """Split every grid cell into the simplices of ``pattern`` (cell-corner offsets)."""
-    counts = np.asarray(counts, dtype=np.int64)
-    d = len(counts)
-    cells = np.stack(np.meshgrid(*[np.arange(c - 1) for c in counts], indexing="ij"), -1).reshape(-1, d)
+    n = np.asarray(counts, dtype=np.int64)
+    d = len(n)
+    cells = np.stack(np.meshgrid(*[np.arange(c - 1) for c in n], indexing="ij"), -1).reshape(-1, d)
     corner = cells[:, None, None, :] + pattern[None]  # (cells, s, d+1, d)
-    strides = np.append(np.cumprod(counts[::-1])[::-1][1:], 1)
-    return (corner @ strides).reshape(-1, d + 1).astype(np.int64)
+    strides = np.append(np.cumprod(n[::-1])[::-1][1:], 1)
+    return np.asarray((corner @ strides).reshape(-1, d + 1), dtype=np.int64)
 
 
 def bar(nx: int, ny: int, nz: int, spacing: float | Sequence[float] = 1.0,

@@ -16,6 +16,7 @@ import os
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ SURFACE_FORMATS = (".obj", ".off", ".ply", ".stl")
 _VOLUME_CELLS = ("tetra", "tetra10", "hexahedron", "hexahedron20", "wedge", "pyramid")
 
 
-def _read(path: PathLike):  # -> meshio.Mesh
+def _read(path: PathLike) -> Any:  # meshio.Mesh (meshio is untyped)
     import meshio
 
     p = Path(path)
@@ -55,7 +56,7 @@ def _read(path: PathLike):  # -> meshio.Mesh
         ) from None
 
 
-def _cell_types(m) -> list[str]:
+def _cell_types(m: Any) -> list[str]:
     return sorted({c.type for c in m.cells})
 
 
@@ -114,7 +115,7 @@ def load(path: PathLike) -> Mesh:
                     "singval needs a tet mesh or a planar triangle mesh.")
 
 
-def _triangulate_cells(m) -> np.ndarray:
+def _triangulate_cells(m: Any) -> np.ndarray:
     tris = []
     for c in m.cells:
         data = np.asarray(c.data, dtype=np.int64)

@@ -178,7 +178,7 @@ def _cache_key(V: np.ndarray, F: np.ndarray, params: dict[str, Any]) -> str:
 def _atomic_savez(path: Path, **arrays: np.ndarray) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_target(path, suffix=".tmp.npz") as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
+        np.savez(fh, **arrays)  # type: ignore[arg-type]  # numpy stubs: **kwds of savez typed as allow_pickle
         fh.flush()
         os.fsync(fh.fileno())
 

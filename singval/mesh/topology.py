@@ -131,7 +131,8 @@ def boundary_faces(T: np.ndarray, *, return_elements: bool = False
     idx.sort()
     if return_elements:
         return faces[idx], owner[idx]
-    return faces[idx]
+    out: np.ndarray = faces[idx]
+    return out
 
 
 def boundary_vertices(T: np.ndarray) -> np.ndarray:
@@ -270,7 +271,7 @@ def surface_info(V: np.ndarray, F: np.ndarray) -> SurfaceInfo:
     inconsistent = forward[order[two]] == forward[order[two + 1]]
 
     def example(mask_edges: np.ndarray) -> tuple[int, int] | None:
-        return tuple(int(x) for x in mask_edges[0]) if len(mask_edges) else None
+        return (int(mask_edges[0][0]), int(mask_edges[0][1])) if len(mask_edges) else None
 
     # Components over the used vertices, via the edge graph.
     from scipy.sparse import coo_matrix

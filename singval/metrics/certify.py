@@ -73,7 +73,7 @@ class Certificate:
         """All bounds met within ``rtol`` and, when orientation was required, no flips."""
         return self.worst_violation <= self.rtol and ("orientation" not in self.bounds or self.flips == 0)
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         """Scalars only (JSON-ready)."""
         return {
             "max_sigma_max": float(self.sigma_max.max()),
@@ -103,7 +103,7 @@ class Certificate:
     def _repr_html_(self) -> str:
         return facts_html("singval.Certificate", self.facts())
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """Everything, arrays as lists."""
         d = asdict(self)
         for k in ("sigma_max", "sigma_min", "det", "distortion"):
@@ -150,7 +150,7 @@ def certify(
     bounds: dict[str, float] = {}
     viol: dict[str, float] = {}
 
-    def _check(name: str, bound, values, upper: bool) -> None:
+    def _check(name: str, bound: Any, values: np.ndarray, upper: bool) -> None:
         b = np.asarray(bound, dtype=float)
         if not np.all(np.isfinite(b)) or np.any(b < 0):
             raise BoundError(f"certify: bound {name} must be finite and nonnegative; got {bound}.")

@@ -31,7 +31,7 @@ def quaternions(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     q = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat()
     q[q[:, 3] < 0] *= -1.0
-    return q.reshape(*R.shape[:-2], 4)
+    return np.asarray(q.reshape(*R.shape[:-2], 4), dtype=float)
 
 
 def angle_deg(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -48,7 +48,7 @@ def angle_deg(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     A, B = np.broadcast_arrays(np.asarray(A, dtype=float), np.asarray(B, dtype=float))
     shape = A.shape[:-2]
     ra, rb = Rotation.from_matrix(A.reshape(-1, 3, 3)), Rotation.from_matrix(B.reshape(-1, 3, 3))
-    return np.degrees((ra.inv() * rb).magnitude()).reshape(shape)
+    return np.asarray(np.degrees((ra.inv() * rb).magnitude()).reshape(shape), dtype=float)
 
 
 def orthogonality_error(R: np.ndarray) -> tuple[float, float]:
@@ -63,7 +63,8 @@ def orthogonality_error(R: np.ndarray) -> tuple[float, float]:
 
 def slerp_path(Ga: np.ndarray, Gb: np.ndarray, n: int) -> np.ndarray:
     """scipy's Slerp from ``Ga`` to ``Gb`` at ``t = i/n``, shape (n+1, 3, 3)."""
-    return Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([Ga, Gb])))(np.arange(n + 1) / n).as_matrix()
+    return np.asarray(Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([Ga, Gb])))(np.arange(n + 1) / n).as_matrix(),
+                      dtype=float)
 
 
 def riemannian_means(R: np.ndarray, W: np.ndarray, *, n_links: int | None = None, max_iter: int = 2000,
@@ -97,7 +98,7 @@ def riemannian_means(R: np.ndarray, W: np.ndarray, *, n_links: int | None = None
     Rs = [Rotation.from_matrix(Rj) for Rj in R]
     M = Rotation.from_matrix((W @ R.reshape(-1, 9)).reshape(-1, 3, 3))  # chordal start (nearest rotation)
     it, converged = 0, False
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 - the count is reported after the loop
         num = np.zeros((len(W), 3))
         den = np.zeros(len(W))
         Minv = M.inv()
@@ -150,7 +151,7 @@ def geodesic_curve_distance_deg(Q: np.ndarray, Ra: np.ndarray, Rb: np.ndarray, s
         M = ra.inv() * Rotation.from_matrix(Qi)  # Raᵀ Q
 
         def resid(s: float, M: Rotation = M) -> np.ndarray:
-            return (Rotation.from_rotvec(-s * phi * u) * M).as_rotvec()
+            return np.asarray((Rotation.from_rotvec(-s * phi * u) * M).as_rotvec(), dtype=float)
 
         s = float(s_grid[int(np.argmin([np.linalg.norm(resid(t)) for t in s_grid]))])
         for _ in range(100):

@@ -236,11 +236,14 @@ def run_config(
         if overrides:
             reporter.say("overrides: " + ", ".join(overrides))
         error: str | None = None
+        extra_err: dict[str, Any] = {}  # set by the except branches below, read when there is no result
         result = None
         t0 = time.perf_counter()
         with reporter.capture_warnings():
             try:
                 result = runner.run(cfg, inputs, reporter)
+                if result is None:
+                    raise RuntimeError(f"the {cfg.app} runner returned no result and raised nothing (a singval bug)")
                 status = None
             except InfeasibleError as exc:
                 status, error = INFEASIBLE, str(exc)
@@ -268,10 +271,12 @@ def run_config(
             status = fields.pop("status")
             message = _success_message(status, fields)
         else:
+            assert status is not None  # set by the except branch that caught the failure
             fields = write_failure_outputs(reporter.rows, cfg, stage.path, status)
             fields["error"] = {"type": status, "message": error, **extra_err}
             fields["solver"] = _solver_info(cfg.solver.name or extra_err.get("solver"))
             message = f"{status}: {error}"
+        assert status is not None
         record = {**base, "status": status, "exit_code": EXIT_CODES[status], "message": message, **fields}
         record["totals"] = {**record.get("totals", {}), "wall_time": wall}
         record["warnings"] = list(reporter.warnings)
@@ -320,4 +325,5 @@ def _success_message(status: str, fields: dict) -> str:
             return f"done, no bound requested (nothing to certify): {facts}"
         return f"certified: {facts}"
     worst = c.get("worst_violation")
-    return f"BOUND VIOLATED: {facts}; worst violation {worst:.3g} (rtol {c.get('rtol')}){notes}"
+    worst_text = "n/a" if worst is None else f"{worst:.3g}"  # a certificate without it: say so, do not crash
+    return f"BOUND VIOLATED: {facts}; worst violation {worst_text} (rtol {c.get('rtol')}){notes}"

@@ -78,7 +78,7 @@ class StepInfo:
     solver_time: float | None = None
     setup_time: float | None = None
     iterations: int | None = None
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
 
 
 class Session(ABC):
@@ -135,5 +135,6 @@ class Backend(ABC):
         return True
 
     @abstractmethod
-    def session(self, rewriter: Rewriter, options: dict, *, warm_start: bool = True, verbose: bool = False) -> Session:
+    def session(self, rewriter: Rewriter, options: dict[str, Any], *, warm_start: bool = True,
+                verbose: bool = False) -> Session:
         """Start a session solving ``rewriter``'s problem with solver ``options``."""

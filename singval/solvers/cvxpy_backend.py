@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 import warnings
 from importlib import metadata
+from typing import Any
 
 import cvxpy as cp
 import numpy as np
@@ -40,13 +41,14 @@ def sdp_capable_cvxpy_solvers() -> list[str]:
 class CvxpySession(Session):
     """Rewrite, compile and solve through CVXPY, carrying SCS warm starts across iterations."""
 
-    def __init__(self, rewriter: Rewriter, solver: str, options: dict, *, warm_start: bool, verbose: bool) -> None:
+    def __init__(self, rewriter: Rewriter, solver: str, options: dict[str, Any], *, warm_start: bool,
+                 verbose: bool) -> None:
         self.rewriter = rewriter
         self.solver = solver
         self.options = dict(options)
         self.warm_start = warm_start
         self.verbose = verbose
-        self._caches: dict[bool, dict] = {False: {}, True: {}}
+        self._caches: dict[bool, dict[str, Any]] = {False: {}, True: {}}
 
     def solve(self, phase1: bool = False) -> StepInfo:
         t0 = time.perf_counter()
@@ -121,5 +123,6 @@ class CvxpyBackend(Backend):
         """
         return float(max(1, n_cones)) if self.name == "SCS" else 1.0
 
-    def session(self, rewriter: Rewriter, options: dict, *, warm_start: bool = True, verbose: bool = False) -> CvxpySession:
+    def session(self, rewriter: Rewriter, options: dict[str, Any], *, warm_start: bool = True,
+                verbose: bool = False) -> CvxpySession:
         return CvxpySession(rewriter, self.name, options, warm_start=warm_start, verbose=verbose)

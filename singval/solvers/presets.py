@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import warnings
-from typing import Literal
+from typing import Any, Literal
 
 from singval.errors import SolverError
 
@@ -12,7 +12,7 @@ __all__ = ["Preset", "PRESETS", "LOOP_TOL", "preset_options", "loop_tolerance", 
 Preset = Literal["low", "default", "high"]
 
 #: solver name -> preset -> options passed to CVXPY's ``solve``.
-PRESETS: dict[str, dict[str, dict[str, float | int]]] = {
+PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "SCS": {
         "low": {"eps_abs": 1e-3, "eps_rel": 1e-3, "max_iters": 20_000},
         "default": {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iters": 100_000},
@@ -41,7 +41,7 @@ PRESETS: dict[str, dict[str, dict[str, float | int]]] = {
 }
 
 
-def preset_options(solver: str, preset: str) -> dict:
+def preset_options(solver: str, preset: str) -> dict[str, Any]:
     """Solver options for a tolerance preset.
 
     Parameters

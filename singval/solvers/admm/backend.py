@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from importlib import metadata
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from singval.errors import SolverError
 from singval.lowering.rewrite import Rewriter
@@ -38,7 +38,7 @@ class AdmmSession(Session):
     ``phase1_admm_iters``: ADMM iterations per phase-I solve.
     """
 
-    def __init__(self, rewriter: Rewriter, options: dict, *, verbose: bool = False) -> None:
+    def __init__(self, rewriter: Rewriter, options: dict[str, Any], *, verbose: bool = False) -> None:
         opts = dict(options)
         self.phase1_min_elements = int(opts.pop("phase1_min_elements", PHASE1_ADMM_MIN_ELEMENTS))
         self.phase1_choice = str(opts.pop("phase1_solver", "auto")).upper()
@@ -55,10 +55,11 @@ class AdmmSession(Session):
         self._phase1: AdmmPhase1 | None = None
 
     def _phase1_in_admm(self) -> bool:
+        bound = self.structure.bound
+        eqc = bound is not None and bound.kind == "eqc"
         if self.phase1_choice == NAME:
-            return self.structure.bound.kind != "eqc"
-        return (self.phase1_choice == "AUTO" and self.structure.bound.kind != "eqc"
-                and self.admm.m >= self.phase1_min_elements)
+            return not eqc
+        return self.phase1_choice == "AUTO" and not eqc and self.admm.m >= self.phase1_min_elements
 
     def phase1_solver(self) -> str | None:
         """None when phase-I runs in the ADMM, else the conic solver the loop should solve it with."""
@@ -107,6 +108,6 @@ class AdmmBackend(Backend):
     def probe(self) -> str | None:
         return None  # numpy and scipy only
 
-    def session(self, rewriter: Rewriter, options: dict, *, warm_start: bool = True,
+    def session(self, rewriter: Rewriter, options: dict[str, Any], *, warm_start: bool = True,
                 verbose: bool = False) -> AdmmSession:
         return AdmmSession(rewriter, options, verbose=verbose)
