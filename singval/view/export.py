@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import html
+import json
 from pathlib import Path
 
 from singval.atomic import atomic_target
@@ -38,6 +39,24 @@ def scene_plotter(run: RunView, opts: SceneOptions, *, window_size: tuple[int, i
     shown = draw(pl, run, surfaces(run), opts)
     pl.reset_camera()
     return pl, shown
+
+
+_FAVICONS = "https://kitware.github.io/vtk-js/icon/favicon-"
+
+
+def _panel_script(panel: str) -> str:
+    """A script adding ``panel`` to the body, again whenever the viewer empties the body (it does on load)."""
+    text = json.dumps(panel).replace("</", "<\\/")
+    return ("<script>(function () {\n"
+            f"  const html = {text};\n"
+            "  function add() {\n"
+            "    if (document.getElementById('singval-panel')) return;\n"
+            "    const d = document.createElement('div');\n"
+            "    d.innerHTML = html; document.body.appendChild(d.firstChild);\n"
+            "  }\n"
+            "  new MutationObserver(add).observe(document.body, {childList: true});\n"
+            "  window.addEventListener('load', add); add();\n"
+            "})();</script>\n")
 
 
 def _panel(run: RunView, shown: dict) -> str:
@@ -93,10 +112,12 @@ def export_html(path: str | Path, out: str | Path, *, field: str | None = None, 
     finally:
         pl.close()
     page = page.replace("<title>", "<title>singval: ", 1)
+    # the viewer sets favicons from its project's web site: keep the file from reaching the network
+    page = page.replace(_FAVICONS, "data:,")
     i = page.rfind("</body>")
     if i < 0:
         raise ViewError("trame-vtk's static viewer changed (no </body>); cannot add the facts panel.")
-    page = page[:i] + _panel(run, shown) + page[i:]
+    page = page[:i] + _panel_script(_panel(run, shown)) + page[i:]
     out = Path(out)
     with atomic_target(out, suffix=".tmp") as tmp:
         Path(tmp).write_text(page, encoding="utf-8")

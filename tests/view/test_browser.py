@@ -143,3 +143,38 @@ def test_icp_step_slider_moves_the_source(browser, tmp_path):
         assert (np.abs(first - last).max(axis=2) > 24).mean() > 0.01
         poll(lambda: "n = 0" in page.inner_text(".sv-scene-col"), what="the step label n = 0")
         page.close()
+
+
+def test_exported_html_draws_offline(browser, bar_run, tmp_path):
+    """--export: the file alone, every request other than file:/data:/blob: refused, draws the mesh and shows
+    the facts panel."""
+    from typer.testing import CliRunner
+
+    from singval.cli import app
+
+    out = tmp_path / "scene.html"
+    assert CliRunner().invoke(app, ["view", str(bar_run), "--export", str(out)]).exit_code == 0
+    ctx = browser.new_context(viewport=VIEWPORT, offline=True)
+    page = ctx.new_page()
+    outside: list[str] = []
+
+    def route(r):
+        if r.request.url.startswith(("file:", "data:", "blob:")):
+            return r.continue_()
+        outside.append(r.request.url)
+        return r.abort()
+
+    page.route("**/*", route)
+    page.goto(out.as_uri())
+    poll(lambda: foreground(canvas_of(page)).mean() > 0.01 or None, what="the exported scene drawn")
+    poll(lambda: page.locator("#singval-panel").is_visible() or None, what="the facts panel")
+    assert "certified" in page.inner_text("#singval-panel")
+    assert outside == []
+    ctx.close()
+
+
+def canvas_of(page) -> np.ndarray:
+    from .browser import image
+
+    c = page.locator("canvas")
+    return image(c.first.screenshot())[:, :-400] if c.count() else np.zeros((1, 1, 3), dtype=np.int16) + 255
