@@ -106,6 +106,15 @@ def test_database_page_lists_runs_and_opens_one(browser, bar_batch, tmp_path):
                        for w in line.split() if w.replace(".", "", 1).isdigit())
         save_shot(page, tmp_path, "view-database.png")
 
+        def first_sweep() -> str:
+            return table_rows.first.inner_text()
+
+        header = page.locator(".sv-table thead th", has_text="max distortion")
+        header.click()  # ascending: the k = 2 run (max distortion <= 2) first
+        poll(lambda: "k=2" in first_sweep() or None, what="ascending sort by max distortion")
+        header.click()  # descending
+        poll(lambda: "k=3" in first_sweep() or None, what="descending sort by max distortion")
+
         page.locator(".sv-search input").fill("k=3")  # filter
         poll(lambda: table_rows.count() == 1, what="one row after filtering k=3")
         table_rows.first.click()  # opens that run's page
