@@ -42,12 +42,12 @@ class StructuredProblem:
     budgets: list[tuple[QuadraticInX, float]] = field(default_factory=list)
 
 
-def _describe(expr) -> str:
+def _describe(expr: object) -> str:
     text = str(expr)
     return text if len(text) <= 120 else text[:117] + "..."
 
 
-def _unsupported(what: str, expr) -> SolverError:
+def _unsupported(what: str, expr: object) -> SolverError:
     return SolverError(
         f"SINGVAL_ADMM does not support {what}: {_describe(expr)}. It takes quadratic energies from "
         "singval.energies (arap, aaap, dirichlet, positional), handles from singval.constraints.positions, "
@@ -56,7 +56,7 @@ def _unsupported(what: str, expr) -> SolverError:
     )
 
 
-def _scalar_constant(expr) -> float | None:
+def _scalar_constant(expr: object) -> float | None:
     if isinstance(expr, (int, float, np.floating)):
         return float(expr)
     if isinstance(expr, cp.Expression) and expr.is_constant() and expr.size == 1 and not expr.parameters():
@@ -64,7 +64,7 @@ def _scalar_constant(expr) -> float | None:
     return None
 
 
-def _objective_terms(expr, coeff: float, out: StructuredProblem, tau: cp.Variable | None) -> None:
+def _objective_terms(expr: cp.Expression, coeff: float, out: StructuredProblem, tau: cp.Variable | None) -> None:
     info = structure_of(expr)
     if isinstance(info, QuadraticInX):
         out.terms.append((coeff, info))
@@ -116,9 +116,9 @@ def extract(problem: cp.Problem) -> StructuredProblem:
             bound = info
         elif isinstance(info, FixedEntries):
             fixed.append(info)
-        elif isinstance(con, Inequality) and isinstance(structure_of(con.args[0]), QuadraticInX) \
-                and _scalar_constant(con.args[1]) is not None:
-            budgets.append((structure_of(con.args[0]), _scalar_constant(con.args[1])))
+        elif isinstance(con, Inequality) and isinstance(quad := structure_of(con.args[0]), QuadraticInX) \
+                and (cap := _scalar_constant(con.args[1])) is not None:
+            budgets.append((quad, cap))
         else:
             raise _unsupported("the constraint", con)
     xs = {id(q.x): q.x for q in [f for f in fixed]} if fixed else {}

@@ -164,4 +164,4 @@ def project_ball(Y: Array, w: Array, bound: float) -> Array:
     norm2 = float(np.sum(w * np.sum(Y * Y, axis=(1, 2))))
     if norm2 <= bound:
         return Y
-    return Y * np.sqrt(bound / norm2)
+    return np.asarray(Y * np.sqrt(bound / norm2), dtype=np.float64)
