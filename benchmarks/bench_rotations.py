@@ -6,8 +6,9 @@
 3. Karcher means vs an independent Riemannian gradient-descent mean (scipy log/exp), vs the
    exact minimiser of the discrete chain energy (same gradient descent on Σ w sin²(d/2n)),
    and the chordal ``Rotation.mean``, for n_links = 1..8 at several spreads.
-4. Time of a 5-link Karcher mean of 4 rotations (paper: 2 s in MATLAB+YALMIP+MOSEK) on
-   Clarabel and SCS, and constant vs Parameter anchors.
+4. Time of a Karcher mean of 4 rotations (paper: 2 s in MATLAB+YALMIP+MOSEK), paper mode
+   (n_links=5) and exact mode (n_links=None) on Clarabel and SCS, direct assembly of the anchored
+   rows vs CVXPY's compile per solve vs Parameter anchors; an 8-segment geodesic.
 5. The Figure 11 grid: border deviation of ours vs Alexa's log-exp grid, and what the grid
    costs with the paper's initialisation per cell, with warm starts, and with one compiled
    DPP problem reused for every cell (a hand-written loop on singval's Rewriter/session —
@@ -180,36 +181,119 @@ def bench_karcher(rng, sets: int, spreads, links) -> list[str]:
 
 
 # ----------------------------------------------------------------------------------------- 4
-def bench_timing(rng, reps: int) -> list[str]:
-    lines = ["## 4. Time of a 5-link Karcher mean of 4 rotations (paper: 2 s, MATLAB + YALMIP + MOSEK)",
-             (f"4 rotations within 60° of a centre, equal weights; median of {reps} runs; the paper's initialisation "
-             "(centroid solve + 4 geodesics) included. Errors vs the Clarabel result and vs the Riemannian mean."), "",
-             ("| solver | tolerance | anchors | time (s) | main solves | all solves | compile s | solver s | "
-             "vs Clarabel (°) | vs Riemannian (°) |"),
-             "|---|---|---|---|---|---|---|---|---|---|"]
+def _timed(fn, reps: int):
+    """``fn()`` ``reps`` times: the median run's result, median wall and CPU seconds."""
+    out, walls, cpus = [], [], []
+    for _ in range(reps):
+        w0, c0 = time.perf_counter(), time.process_time()
+        out.append(fn())
+        walls.append(time.perf_counter() - w0)
+        cpus.append(time.process_time() - c0)
+    mid = int(np.argsort(walls)[len(walls) // 2])
+    return out[mid], float(np.median(walls)), float(np.median(cpus))
+
+
+def _compile_share(sol) -> tuple[float, float]:
+    comp = solve_t = 0.0
+    stages = sol.results.values() if isinstance(sol.results, dict) else [sol]
+    for st in stages:
+        runs = st.results if isinstance(st, rot.GeodesicSolution) else [st]
+        for r in runs:
+            tt = r.totals()
+            comp += tt["compile_time"] + tt["rewrite_time"]
+            solve_t += tt["solve_time"]
+    return comp, solve_t
+
+
+def _load() -> str:
+    import os
+
+    return "/".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def bench_timing(rng, reps: int, sets: int) -> list[str]:
+    import singval.solvers.direct as direct
+
+    load0 = _load()
+    lines = ["## 4. Time of Karcher means of 4 rotations and of an 8-segment geodesic (paper: 2 s for the Karcher "
+             "mean, MATLAB + YALMIP + MOSEK)",
+             (f"Median of {reps} runs, wall and CPU (process) seconds; the paper's initialisation (centroid solve + "
+             "4 geodesics) included in paper mode. 'anchored rows': `direct` = CVXPY compiles once per problem and "
+             "singval appends the anchored σmin rows per solve (`singval.solvers.direct`, the default up to "
+             f"{direct.DIRECT_MAX_ANCHORS} anchor matrices); `compile per solve` = the CVXPY path forced "
+             "(`DIRECT_MAX_ANCHORS = 0`); `DPP parameter` = anchors as CVXPY Parameters (`anchor_mode='parameter'`, "
+             "one DPP compile). Exact mode (`n_links=None`): levels 1, 2, … extrapolated in 1/n² to 1e-3°, "
+             f"worst of {sets} random sets (4 rotations at {{spread/2 … spread}} from a random centre, random "
+             "weights) against the Riemannian mean by gradient descent."), "",
+             ("| problem | solver | anchored rows | time (s) | CPU (s) | solves | compile s | solve s | "
+             "vs Riemannian (°) |"),
+             "|---|---|---|---|---|---|---|---|---|"]
     R = cluster(rng, 4, 60.0)
     w = np.full(4, 0.25)
     ref = riemannian_mean(R, w)
-    base = rot.karcher_mean(R, n_links=5)
-    for solver, tol, mode in (("CLARABEL", "default", "constant"), ("CLARABEL", "default", "parameter"),
-                              ("SCS", "default", "constant"), ("SCS", "high", "constant")):
-        sols = [rot.karcher_mean(R, n_links=5, solver=solver, preset=tol, anchor_mode=mode, return_result=True)
-                for _ in range(reps)]
-        t = [s.time for s in sols]
-        s = sols[int(np.argsort(t)[len(t) // 2])]
-        comp = solve_t = 0.0
-        for st in s.results.values():
-            runs = st.results if isinstance(st, rot.GeodesicSolution) else [st]
-            for r in runs:
-                tt = r.totals()
-                comp += tt["compile_time"] + tt["rewrite_time"]
-                solve_t += tt["solve_time"]
-        e_c = deg(geodesic_angle(s.mean, base))
-        e_r = deg(geodesic_angle(s.mean, ref))
-        record("timing", "median_time_s", np.median(t), solver=solver, case=f"{tol}/{mode}", n=5)
-        record("timing", "err_vs_clarabel_deg", e_c, solver=solver, case=f"{tol}/{mode}", n=5)
-        lines.append(f"| {solver} | {tol} | {mode} | {np.median(t):.3f} | {s.iterations} | {s.total_iterations} | "
-                     f"{comp:.3f} | {solve_t:.3f} | {e_c:.1e} | {e_r:.2e} |")
+    for solver in ("CLARABEL", "SCS"):  # warm-up: imports, solver probes
+        rot.karcher_mean(R, n_links=2, solver=solver)
+
+    def row(problem, solver, path, fn, err_of=None, n=5):
+        saved = direct.DIRECT_MAX_ANCHORS
+        direct.DIRECT_MAX_ANCHORS = 0 if path == "compile per solve" else saved
+        try:
+            sol, wall, cpu = _timed(fn, reps)
+        finally:
+            direct.DIRECT_MAX_ANCHORS = saved
+        comp, solve_t = _compile_share(sol) if hasattr(sol, "results") else (float("nan"), float("nan"))
+        err = "" if err_of is None else f"{err_of(sol):.2e}"
+        solves = sol.total_iterations if hasattr(sol, "total_iterations") else sol.iterations
+        record("timing", "median_time_s", wall, solver=solver, case=f"{problem}/{path}", n=n)
+        record("timing", "median_cpu_s", cpu, solver=solver, case=f"{problem}/{path}", n=n)
+        lines.append(f"| {problem} | {solver} | {path} | {wall:.3f} | {cpu:.3f} | {solves} | {comp:.3f} | "
+                     f"{solve_t:.3f} | {err} |")
+
+    def vs_ref(sol):
+        return deg(geodesic_angle(sol.mean, ref))
+
+    paper = "Karcher, paper (n_links=5), 60°"
+    for solver, path, kw in (("CLARABEL", "direct", {}), ("CLARABEL", "compile per solve", {}),
+                             ("CLARABEL", "DPP parameter", {"anchor_mode": "parameter"}), ("SCS", "direct", {}),
+                             ("SCS", "compile per solve", {}), ("SCS (preset high)", "direct", {"preset": "high"})):
+        name = solver.split()[0]
+        row(paper, solver, path, lambda name=name, kw=kw: rot.karcher_mean(
+            R, n_links=5, solver=name, return_result=True, **kw), vs_ref)
+    for spread in (20.0, 45.0, 90.0):
+        data = []
+        for _ in range(sets):
+            Rs = cluster(rng, 4, spread)
+            ws = rng.uniform(0.2, 1.0, 4)
+            ws /= ws.sum()
+            data.append((Rs, ws, riemannian_mean(Rs, ws)))
+        for path in ("direct", "compile per solve"):
+            walls, cpus, errs, solves, levels = [], [], [], [], []
+            saved = direct.DIRECT_MAX_ANCHORS
+            direct.DIRECT_MAX_ANCHORS = 0 if path == "compile per solve" else saved
+            try:
+                for Rs, ws, rf in data:
+                    with warnings.catch_warnings():  # a 90° spread can exceed the ball test (a warning only)
+                        warnings.simplefilter("ignore", RuntimeWarning)
+                        sol, wall, cpu = _timed(lambda Rs=Rs, ws=ws: rot.karcher_mean(Rs, ws, return_result=True),
+                                                reps)
+                    walls.append(wall)
+                    cpus.append(cpu)
+                    errs.append(deg(geodesic_angle(sol.mean, rf)))
+                    solves.append(sol.total_iterations)
+                    levels.append(sol.n_links)
+            finally:
+                direct.DIRECT_MAX_ANCHORS = saved
+            problem = f"Karcher, exact (levels 1..{min(levels)}-{max(levels)}), {spread:g}°"
+            record("timing", "max_time_s", max(walls), solver="CLARABEL", case=f"exact {spread:g}/{path}")
+            record("timing", "err_riemannian_deg", max(errs), solver="CLARABEL", case=f"exact {spread:g}/{path}")
+            lines.append(f"| {problem} | CLARABEL | {path} | {np.median(walls):.3f} (max {max(walls):.3f}) | "
+                         f"{np.median(cpus):.3f} | {int(np.median(solves))} | | | {max(errs):.2e} |")
+    Ga, Gb = Rotation.random(2, random_state=rng).as_matrix()
+    for solver, path in (("CLARABEL", "direct"), ("CLARABEL", "compile per solve"), ("SCS", "direct")):
+        row("geodesic, 8 segments", solver, path,
+            lambda solver=solver: rot.geodesic(Ga, Gb, 8, solver=solver, return_result=True), n=8)
+    lines += ["", f"Load average (1/5/15 min) at the start of this section: {load0}; at its end: {_load()} "
+              "(2 cores; the machine was shared)."]
     lines.append("")
     return lines
 
@@ -326,16 +410,20 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=5, help="repetitions of the timing runs")
     ap.add_argument("--grid", type=int, nargs=2, default=(5, 5), help="explore grid shape")
     ap.add_argument("--out", type=Path, default=HERE / "results" / "bench_rotations.md")
+    ap.add_argument("--only-timing", action="store_true", help="section 4 only (written to --out)")
     args = ap.parse_args()
     if args.quick:
         args.pairs, args.sets, args.reps = 2, 1, 1
     rng = np.random.default_rng(2014)
     t0 = time.perf_counter()
-    lines = bench_geodesics(rng, args.pairs, range(2, 17))
-    lines += bench_batch(rng, 1 if args.quick else 2)
-    lines += bench_karcher(rng, args.sets, (20.0, 45.0, 90.0), range(1, 9))
-    lines += bench_timing(rng, args.reps)
-    lines += bench_explore(tuple(args.grid), 5)
+    if args.only_timing:
+        lines = bench_timing(rng, args.reps, args.sets)
+    else:
+        lines = bench_geodesics(rng, args.pairs, range(2, 17))
+        lines += bench_batch(rng, 1 if args.quick else 2)
+        lines += bench_karcher(rng, args.sets, (20.0, 45.0, 90.0), range(1, 9))
+        lines += bench_timing(rng, args.reps, args.sets)
+        lines += bench_explore(tuple(args.grid), 5)
     total = time.perf_counter() - t0
     import clarabel
     import scs

@@ -24,7 +24,7 @@ rotations:
   - {quat: [0.0, 0.0, 0.5, 0.8660254]}                 # [x, y, z, w]: 60° about z
   - {rotvec: [0.5, 0.5, -0.4], degrees: false}
 weights: [1, 2, 1, 1, 0.5]       # >= 0, not all zero; normalised to sum 1 (omit for uniform)
-n_links: 5                       # segments per chain (1: the chordal mean)
+n_links: 5                       # segments per chain (1: the chordal mean; null: the exact Karcher mean, to tol_deg)
 solver: {name: null, tolerance: default, options: {}}   # null: Clarabel
 loop: {max_iters: 100, tol: null, step_tol: null}       # null: the app's defaults
 certify: {rtol: 1.0e-4, angle_tol_deg: 1.0e-3, sigma_tol: 1.0e-3, orthogonality_tol: 1.0e-6}

@@ -20,6 +20,7 @@ import numpy as np
 from singval.atoms.sigma_min import SigmaMin
 from singval.errors import SingvalError
 from singval.iterate.driver import Callback, Driver
+from singval.iterate.first_order import FirstOrderGuard
 from singval.iterate.main import MainPhase
 from singval.iterate.phase1 import Phase1, Phase1Mode
 from singval.iterate.points import certify_atoms, n_cones
@@ -159,8 +160,10 @@ def solve(
 
         caps = setup.backend.capabilities
         polish_name = polish_solver(polish, caps, preset)
+        guard = (FirstOrderGuard(setup.backend, setup.options) if setup.backend.bound_margin(setup.options) > 0
+                 else None)
         main = MainPhase(driver, p1, max_iters, rescue_solver(polish_name, caps, setup.name),
-                         caps.gives_up_infeasible)
+                         caps.gives_up_infeasible, guard)
         main.run()
         if polish_name is not None and not main.polished and main.good is not None \
                 and main.status in ("converged", "max_iters", "stopped"):

@@ -8,6 +8,8 @@ Rules it owns (decisions 5, 16):
 * a later solve that fails: keep the last accepted iterate (status ``"stalled"``);
 * an ``optimal_inaccurate`` point that breaks the bounds: step back to the last point that met them
   and redo the step with the rescue solver, if any;
+* with a first-order backend that tightens its bounds (``guard``), every step's map is checked by SVD: one
+  that misses is redone once at a tighter eps (:mod:`singval.iterate.first_order`), then as above;
 * otherwise accept; stop when converged, when the callback asks, or when there are no anchors.
 """
 
@@ -19,6 +21,7 @@ import cvxpy as cp
 
 from singval.errors import SolverError
 from singval.iterate.driver import INFEASIBLE, OK, Driver
+from singval.iterate.first_order import FirstOrderGuard
 from singval.iterate.phase1 import Phase1
 from singval.iterate.points import Point, breaks_bounds, fallback_point, go_back, snapshot
 from singval.iterate.rescue import step_back
@@ -63,8 +66,9 @@ class MainPhase:
     """
 
     def __init__(self, driver: Driver, phase1: Phase1, max_iters: int, rescue: str | None,
-                 gives_up_infeasible: bool) -> None:
+                 gives_up_infeasible: bool, guard: FirstOrderGuard | None = None) -> None:
         self.driver = driver
+        self.guard = guard  # a first-order backend's steps are checked by SVD (decision 29)
         self.phase1 = phase1
         self.max_iters = max_iters
         self.rescue = rescue
@@ -88,6 +92,8 @@ class MainPhase:
 
     # ------------------------------------------------------------------ steps
     def _solve(self) -> tuple[StepInfo, IterationRecord] | None:
+        if self.guard is not None:
+            self.guard.remember(self.driver.rewriter)
         try:
             return self.driver.one("main", self.index, first_main=self.good is None)
         except SolverError as exc:
@@ -114,7 +120,11 @@ class MainPhase:
                             "kept the last good iterate")
             log.warning(self.message)
             return STOP
-        if info.status == cp.OPTIMAL_INACCURATE and self._rejected_inaccurate():
+        if self.guard is not None:
+            info, missed = self.guard.check(self.driver, self.index, info)  # a missing step is redone tighter once
+            if missed and self._rejected_inaccurate():
+                return STOP
+        elif info.status == cp.OPTIMAL_INACCURATE and self._rejected_inaccurate():
             return STOP
         return self._accept(info, rec)
 

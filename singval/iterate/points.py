@@ -104,13 +104,13 @@ def certify_atoms(problem: cp.Problem, rewriter: Rewriter) -> AtomCertificate | 
     )
 
 
-def breaks_bounds(problem: cp.Problem, rewriter: Rewriter) -> float | None:
-    """The constraint violation of the current point (re-anchored atoms) if it exceeds the tolerance."""
+def breaks_bounds(problem: cp.Problem, rewriter: Rewriter, rtol: float = INACCURATE_VIOLATION_RTOL) -> float | None:
+    """The constraint violation of the current point (re-anchored atoms) if it exceeds ``rtol · max(1, σmax)``."""
     cert = certify_atoms(problem, rewriter)
     if cert is None:
         return None
     scale = max(1.0, cert.sigma_max) if np.isfinite(cert.sigma_max) else 1.0
-    return cert.max_violation if cert.max_violation > INACCURATE_VIOLATION_RTOL * scale else None
+    return cert.max_violation if cert.max_violation > rtol * scale else None
 
 
 def fallback_point(problem: cp.Problem, rewriter: Rewriter, good: Point | None, start: Point | None) -> Point | None:

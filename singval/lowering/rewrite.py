@@ -18,6 +18,7 @@ parameter times a variable grows quadratically with the stack).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -36,6 +37,9 @@ from singval.errors import ParameterValueError, ShapeError
 __all__ = ["Rewriter", "AnchorMode", "problem_anchors"]
 
 AnchorMode = Literal["constant", "parameter"]
+#: ``(atom, A, level) -> constraints`` standing in for the anchored LMI ``sym(Rᵀ A) ⪰ level·I`` of a
+#: ``sigma_min`` atom: a backend that assembles the anchored rows itself (``singval.solvers.direct``).
+MinLmiHook = Callable[["SigmaMin", cp.Expression, cp.Expression], list[Constraint]]
 
 
 def _check_finite_constant(const: cp.Constant) -> None:
@@ -83,6 +87,8 @@ class Rewriter:
     anchors: list[Anchor] = field(default_factory=list, init=False)
     _expansions: dict[int, Expansion] = field(default_factory=dict, init=False)
     _cached: dict[bool, cp.Problem] = field(default_factory=dict, init=False)
+    _min_lmi: MinLmiHook | None = field(default=None, init=False, repr=False)
+    _margin: float = field(default=0.0, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self._collect()
@@ -151,7 +157,7 @@ class Rewriter:
         return [e.slack for e in self._expansions.values() if e.slack is not None]
 
     # --------------------------------------------------------------- rewrite
-    def rewrite(self, phase1: bool = False) -> cp.Problem:
+    def rewrite(self, phase1: bool = False, min_lmi: MinLmiHook | None = None, margin: float = 0.0) -> cp.Problem:
         """The plain CVXPY problem for the anchors' current values.
 
         Parameters
@@ -159,14 +165,29 @@ class Rewriter:
         phase1 : bool
             Add slacks ``ξ ≥ 0`` to every ``sigma_min`` LMI (``Rᵀ A ⪰ (s - ξ) I``)
             and minimise their sum instead of the objective.
+        min_lmi : callable, optional
+            Constraints in place of each anchored ``sigma_min`` LMI (:data:`MinLmiHook`);
+            the result is then anchor-free and never cached.
+        margin : float
+            Tighten every LMI by this much (``σmax(A) <= t − margin``, ``sym(Rᵀ A) ⪰ (s + margin) I``): room
+            for a first-order solver's constraint violation; never cached.
 
         Returns
         -------
         cvxpy.Problem
             In ``"parameter"`` mode the same object is returned every time.
         """
+        if min_lmi is not None or margin:
+            self._min_lmi, self._margin = min_lmi, float(margin)
+            try:
+                return self._rewrite(phase1)
+            finally:
+                self._min_lmi, self._margin = None, 0.0
         if self.anchor_mode == "parameter" and phase1 in self._cached:
             return self._cached[phase1]
+        return self._rewrite(phase1)
+
+    def _rewrite(self, phase1: bool) -> cp.Problem:
         memo: dict[int, object] = {}
         extra: list[Constraint] = []
         obj = self._rw(self.problem.objective, memo, extra, phase1)
@@ -178,7 +199,7 @@ class Rewriter:
         if self.objective_scale != 1.0:
             obj = type(obj)(self.objective_scale * obj.args[0])
         prob = cp.Problem(obj, cons + extra)
-        if self.anchor_mode == "parameter":
+        if self.anchor_mode == "parameter" and self._min_lmi is None and not self._margin:
             self._cached[phase1] = prob
         return prob
 
@@ -207,12 +228,17 @@ class Rewriter:
 
     def _expand_max(self, atom: SigmaMax, A: cp.Expression, extra: list[Constraint]) -> cp.Expression:
         exp = self.expansion(atom)
-        extra.append(sigma_max_lmi(A, exp.epigraph))
+        extra.append(sigma_max_lmi(A, exp.epigraph - self._margin if self._margin else exp.epigraph))
         return exp.epigraph
 
     def _expand_min(self, atom: SigmaMin, A: cp.Expression, extra: list[Constraint], phase1: bool) -> cp.Expression:
         exp = self.expansion(atom)
         level = exp.epigraph - exp.slack if phase1 else exp.epigraph
+        if self._margin:
+            level = level + self._margin
+        if self._min_lmi is not None:
+            extra.extend(self._min_lmi(atom, A, level))
+            return exp.epigraph
         R: np.ndarray | cp.Expression
         if self.anchor_mode == "parameter":
             R = atom.anchor

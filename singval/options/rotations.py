@@ -33,7 +33,10 @@ class GeodesicOptions:
 class KarcherOptions:
     """Weighted Karcher mean (eq. 22)."""
 
-    n_links: int = option(5, "Segments of each chain to the mean.", ge=1)
+    n_links: int | None = option(None, "Segments of each chain to the mean; null: the exact Karcher mean (levels "
+                                 "1, 2, ... extrapolated in 1/n^2 until it moves < tol_deg); 5: the paper's.", ge=1)
+    tol_deg: float = option(1e-3, "Exact mode (n_links null): stop when the mean moves by less than this (degrees).",
+                            gt=0)
 
 
 @dataclass(frozen=True)
@@ -41,7 +44,8 @@ class ExploreOptions:
     """The Figure 11 grid of bilinearly weighted Karcher means."""
 
     shape: tuple[int, int] = option((5, 5), "Rows and columns of the grid (each >= 2).")
-    n_links: int = option(4, "Segments of each chain to a cell's mean.", ge=1)
+    n_links: int | None = option(4, "Segments of each chain to a cell's mean; null: exact Karcher means.", ge=1)
+    tol_deg: float = option(1e-3, "Exact mode (n_links null): each cell's tolerance (degrees).", gt=0)
     warm_start: bool = option(True, "Start each cell from its neighbour's chains.")
 
 

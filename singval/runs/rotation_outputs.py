@@ -303,7 +303,7 @@ def write_karcher_outputs(sol, cfg: KarcherMeanConfig, inputs, folder: Path) -> 
     ``certify.orthogonality_tol``. The angles to the independent Riemannian, discrete and chordal means
     are reported, not certified (the discrete mean differs from the Riemannian one by O(1/n²)).
     """
-    n = int(cfg.n_links)
+    n = None if cfg.n_links is None else int(cfg.n_links)  # None: exact mode, its "discrete" mean is the Riemannian
     R = np.asarray(inputs.rotations, dtype=float)
     w = np.asarray(sol.weights, dtype=float)
     mean = np.asarray(sol.mean, dtype=float)
@@ -410,7 +410,7 @@ def write_explore_outputs(res, cfg: RotationExploreConfig, inputs, folder: Path)
 
     radius, _ = enclosing_radius(C)
     facts = {
-        "shape": [rows_, cols], "n_links": int(cfg.n_links), "cells_solved": len(res.solutions),
+        "shape": [rows_, cols], "n_links": cfg.n_links, "cells_solved": len(res.solutions),
         "border_ours_deg": b_ours, "border_alexa_deg": b_alexa,
         "max_border_curve_ours_deg": max_ours, "max_border_curve_alexa_deg": max_alexa,
         "max_border_slerp_ours_deg": max(b["slerp_deg"] for b in b_ours.values()),

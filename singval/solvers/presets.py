@@ -33,6 +33,11 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "default": {"eps_abs": 1e-6, "eps_rel": 1e-4, "eps_dual": 1e-4},
         "high": {"eps_abs": 1e-8, "eps_rel": 1e-6, "eps_dual": 1e-6, "max_iters": 20_000},
     },
+    "SDPA": {  # sdpa-python's parameters (SDPA 7 defaults: epsilonStar = epsilonDash = 1e-7, 100 iterations)
+        "low": {"epsilonStar": 1e-5, "epsilonDash": 1e-5},
+        "default": {},
+        "high": {"epsilonStar": 1e-9, "epsilonDash": 1e-9, "maxIteration": 200},
+    },
     "CVXOPT": {
         "low": {"abstol": 1e-5, "reltol": 1e-5, "feastol": 1e-5},
         "default": {"abstol": 1e-7, "reltol": 1e-6, "feastol": 1e-7},

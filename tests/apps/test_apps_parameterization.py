@@ -277,16 +277,18 @@ def test_repair_keeps_a_certified_phase1_point_when_the_main_solve_fails(prepare
     the bunny): the repair keeps phase-I's point when its SVD meets the bound."""
     from singval.apps.parameterization.repair import repair
     from singval.solvers.cvxpy_backend import CvxpySession
+    from singval.solvers.direct import DirectSession
 
-    real = CvxpySession.solve
+    def main_always_infeasible(real):
+        def solve(self, phase1=False):
+            info = real(self, phase1)
+            if not phase1:
+                info.status = "infeasible"
+            return info
+        return solve
 
-    def main_always_infeasible(self, phase1=False):
-        info = real(self, phase1)
-        if not phase1:
-            info.status = "infeasible"
-        return info
-
-    monkeypatch.setattr(CvxpySession, "solve", main_always_infeasible)
+    for cls in (CvxpySession, DirectSession):  # small regions go through DirectSession
+        monkeypatch.setattr(cls, "solve", main_always_infeasible(cls.solve))
     V, T = prepared.V, prepared.T
     verts, axes, vals = prepared.boundary.constraints()
     U, info = repair(V, T, prepared.U_harmonic, K, (verts, axes, vals))

@@ -124,6 +124,7 @@ def test_an_inaccurate_point_that_breaks_the_bounds_is_not_accepted(monkeypatch)
     """A solver that returns 'optimal_inaccurate' with a point outside the bounds (as a first-order
     method at its iteration limit can): the loop keeps the last point that met them."""
     from singval.solvers.cvxpy_backend import CvxpySession
+    from singval.solvers.direct import DirectSession
 
     rng = np.random.default_rng(3)
     T = rng.standard_normal((6, 3, 3)) * 2
@@ -131,18 +132,20 @@ def test_an_inaccurate_point_that_breaks_the_bounds_is_not_accepted(monkeypatch)
     anchor = sv.Anchor(value=sv.project_to_rotations(T), expr=X)
     prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)),
                       [sv.sigma_max(X) <= 1.5, sv.sigma_min(X, anchor=anchor) >= 0.5])
-    real = CvxpySession.solve
     calls = []
 
-    def flaky(self, phase1=False):
-        info = real(self, phase1)
-        calls.append(info.status)
-        if len(calls) == 2:  # the second solve: push the point out of the sigma_max bound
-            X.value = X.value * 1.3
-            info.status = "optimal_inaccurate"
-        return info
+    def flaky(real):
+        def solve(self, phase1=False):
+            info = real(self, phase1)
+            calls.append(info.status)
+            if len(calls) == 2:  # the second solve: push the point out of the sigma_max bound
+                X.value = X.value * 1.3
+                info.status = "optimal_inaccurate"
+            return info
+        return solve
 
-    monkeypatch.setattr(CvxpySession, "solve", flaky)
+    for cls in (CvxpySession, DirectSession):  # small problems go through DirectSession
+        monkeypatch.setattr(cls, "solve", flaky(cls.solve))
     res = sv.solve(prob, solver="CLARABEL", max_iters=10, tol=0.0)
     assert res.status == "stalled" and "violating the bounds" in res.message
     cert = sv.certify(X.value, sigma_max=1.5, sigma_min=0.5, orientation=True)
@@ -178,20 +181,23 @@ def test_a_solver_failure_inside_phase1_reports_the_slack_reached(monkeypatch):
     the slack of the last solve that worked, not a bare solver crash."""
     from singval.errors import SolverError
     from singval.solvers.cvxpy_backend import CvxpySession
+    from singval.solvers.direct import DirectSession
 
     prob, X, T = infeasible_start_problem(6)
-    real = CvxpySession.solve
     slacks = []
 
-    def failing(self, phase1=False):
-        if phase1 and slacks:
-            raise SolverError("CLARABEL failed (simulated)", solver="CLARABEL")
-        info = real(self, phase1)
-        if phase1:
-            slacks.append(info.objective)
-        return info
+    def failing(real):
+        def solve(self, phase1=False):
+            if phase1 and slacks:
+                raise SolverError("CLARABEL failed (simulated)", solver="CLARABEL")
+            info = real(self, phase1)
+            if phase1:
+                slacks.append(info.objective)
+            return info
+        return solve
 
-    monkeypatch.setattr(CvxpySession, "solve", failing)
+    for cls in (CvxpySession, DirectSession):  # small problems go through DirectSession
+        monkeypatch.setattr(cls, "solve", failing(cls.solve))
     with pytest.raises(InfeasibleError, match="failed in phase-I iteration 1") as info:
         sv.solve(prob, solver="CLARABEL")
     assert info.value.slack == pytest.approx(slacks[0]) and slacks[0] > 0

@@ -231,10 +231,11 @@ def explore(
     corners: ArrayLike | Rotation,
     shape: tuple[int, int] = EXPLORE.shape,
     *,
-    n_links: int = EXPLORE.n_links,
+    n_links: int | None = EXPLORE.n_links,
     solver: str | None = None,
     warm_start: bool = EXPLORE.warm_start,
     return_result: bool = False,
+    tol_deg: float = EXPLORE.tol_deg,
     **loop_options: Any,
 ) -> Array | ExploreResult:
     """Figure 11: bilinearly weighted Karcher means of four corner rotations on a grid.
@@ -250,17 +251,21 @@ def explore(
         Top-left, top-right, bottom-left, bottom-right.
     shape : (rows, cols)
         Each >= 2.
-    n_links : int
-        Segments per geodesic.
+    n_links : int or None
+        Segments per geodesic (4 by default; the paper used 5); ``None``: every cell is an exact Karcher
+        mean (:func:`karcher_mean` with ``n_links=None``, to ``tol_deg``).
     solver : str, optional
         Clarabel by default.
     warm_start : bool
         Start each cell from the chains of the previous cell of its row (or the cell above
         for a row's first cell), instead of the paper's two-step initialisation: the same
-        means (the problem is re-solved to convergence) in fewer solves.
+        means (the problem is re-solved to convergence) in fewer solves. In exact mode the
+        neighbour's mean starts the cell's first level.
     return_result : bool
         Return an :class:`ExploreResult` with both grids (ours and Alexa's), the corner weights
         and the border deviations, instead of our grid only.
+    tol_deg : float
+        Exact mode's tolerance (degrees) per cell.
     **loop_options
         Passed to :func:`singval.solve`.
 
@@ -288,9 +293,9 @@ def explore(
                 seed = prev if prev is not None else (prev_row_first if c <= 1 else None)
                 init: Any = "paper"
                 if warm_start and seed is not None:
-                    init = _warm_chains(seed, W[r, c], C, n_links)
+                    init = seed.mean if n_links is None else _warm_chains(seed, W[r, c], C, n_links)
                 sol = karcher_mean(C, W[r, c], n_links=n_links, solver=solver, init=init, return_result=True,
-                                   **loop_options)
+                                   tol_deg=tol_deg, **loop_options)
                 solutions.append(sol)
                 grid[r, c] = sol.mean
                 prev = sol

@@ -22,6 +22,7 @@ from singval.apps.rotations._base import (
     discrete_energy,
 )
 from singval.apps.rotations.geodesic import GeodesicSolution, geodesic
+from singval.apps.rotations.karcher_exact import refine_mean
 from singval.display import facts_html, facts_repr
 from singval.errors import ParameterValueError, ShapeError, SingvalError
 from singval.options.rotations import KARCHER
@@ -30,7 +31,7 @@ from singval.rotations import geodesic_angle, project_to_rotations
 
 @dataclass
 class KarcherSolution:
-    """An approximate weighted Karcher mean (eq. 22) and its geodesics.
+    """A weighted Karcher mean (exact mode, or the paper's eq. 22 at ``n_links``) and its geodesics.
 
     Attributes
     ----------
@@ -54,6 +55,15 @@ class KarcherSolution:
         were skipped.
     time : float
         Seconds for the whole call.
+    n_links : int
+        Links of :attr:`geodesics` (the finest level in exact mode).
+    levels : list of int
+        Exact mode (``n_links=None``): the link counts solved, ``1 … n_links``; empty otherwise.
+    level_means : ndarray, shape (len(levels), 3, 3), or None
+        Exact mode: each level's discrete mean (:attr:`mean` is their extrapolation in ``1/n²``).
+    change_deg : float or None
+        Exact mode: how far the extrapolated mean moved with the last level (degrees, ``< tol_deg``
+        unless a RuntimeWarning said otherwise).
     """
 
     mean: Array
@@ -64,6 +74,10 @@ class KarcherSolution:
     unique: bool
     results: dict[str, Any] = field(default_factory=dict)
     time: float = 0.0
+    n_links: int = 0
+    levels: list[int] = field(default_factory=list)
+    level_means: Array | None = None
+    change_deg: float | None = None
 
     @property
     def iterations(self) -> int:
@@ -77,7 +91,8 @@ class KarcherSolution:
         angle = float(np.degrees(np.arccos(np.clip((np.trace(self.mean) - 1.0) / 2.0, -1.0, 1.0))))
         return {"inputs": len(self.weights), "links": g.shape[1] - 1 if g.ndim == 4 else None,
                 "mean_angle_deg": angle, "energy": self.energy, "radius_deg": float(np.degrees(self.radius)),
-                "unique": self.unique, "iterations": self.iterations, "time": f"{self.time:.3g} s"}
+                "unique": self.unique, "iterations": self.iterations, "time": f"{self.time:.3g} s",
+                **({"levels": len(self.levels), "change_deg": self.change_deg} if self.levels else {})}
 
     def __repr__(self) -> str:
         return facts_repr("KarcherSolution", self.facts())
@@ -152,14 +167,20 @@ def karcher_mean(
     rotations: ArrayLike | Rotation,
     weights: ArrayLike | None = None,
     *,
-    n_links: int = KARCHER.n_links,
+    n_links: int | None = KARCHER.n_links,
     solver: str | None = None,
     init: Literal["paper"] | ArrayLike = "paper",
     return_result: bool = False,
     atol: float = ROTATION_ATOL,
+    tol_deg: float = KARCHER.tol_deg,
     **loop_options: Any,
 ) -> Array | Rotation | KarcherSolution:
-    """Approximate weighted Karcher mean of rotations without log/exp maps (paper eq. 22).
+    """Weighted Karcher mean of rotations without log/exp maps (paper eq. 22, refined to a tolerance).
+
+    By default (``n_links=None``) the discrete means at 1, 2, 3, … links are extrapolated in ``1/n²``
+    (:mod:`singval.apps.rotations.karcher_exact`) until the result moves by less than ``tol_deg``: the
+    Riemannian Karcher mean to about that accuracy (solver accuracy permitting). ``n_links=5`` is the
+    paper's method as published (0.2° off the Riemannian mean on a 90° spread).
 
     ``k`` discrete geodesics ``Υ^j = [R^j, R^j_1, …, R^j_{n−1}, R]`` share their free end ``R``;
     ``Σ_j w_j f(Υ^j)`` with ``f = n Σ ||R_{i+1} − R_i||²`` is minimised under
@@ -178,18 +199,21 @@ def karcher_mean(
     weights : array_like, shape (k,), optional
         Non-negative, normalised to sum 1; uniform by default. Zero-weight inputs are left
         out of the problem.
-    n_links : int
-        Segments ``n >= 1`` per geodesic.
+    n_links : int or None
+        Segments ``n >= 1`` per geodesic; ``None``: refine and extrapolate to ``tol_deg`` (exact mode).
     solver : str, optional
         Clarabel by default.
     init : "paper" or array_like, shape (3, 3) or (k, n_links+1, 3, 3)
         ``"paper"``: the two-step start above. A rotation: start the chains from it (skips the
         centroid step). Chains (e.g. a neighbouring solution's :attr:`KarcherSolution.geodesics`):
-        used as they are (their rows of zero-weight inputs may be NaN).
+        used as they are (their rows of zero-weight inputs may be NaN); in exact mode only the mean
+        of their free ends is used (as a rotation start).
     return_result : bool
         Return a :class:`KarcherSolution` instead of the mean.
     atol : float
         Tolerance of the rotation test on the inputs.
+    tol_deg : float
+        Exact mode: stop when the extrapolated mean moves by less than this many degrees.
     **loop_options
         Passed to :func:`singval.solve` (see :func:`geodesic` for the defaults).
 
@@ -214,9 +238,14 @@ def karcher_mean(
     k = R.shape[0]
     if k < 1:
         raise ShapeError("rotations is empty; give at least one rotation.")
-    if isinstance(n_links, bool) or not isinstance(n_links, (int, np.integer)) or n_links < 1:
-        raise ShapeError(f"n_links must be an integer >= 1; got {n_links!r}.")
+    if n_links is not None and (isinstance(n_links, bool) or not isinstance(n_links, (int, np.integer))
+                                or n_links < 1):
+        raise ShapeError(f"n_links must be an integer >= 1, or None for the exact mean; got {n_links!r}.")
+    if not (isinstance(tol_deg, (int, float)) and np.isfinite(tol_deg) and tol_deg > 0):
+        raise ParameterValueError(f"tol_deg must be a positive number of degrees; got {tol_deg!r}.")
     w = _check_weights(weights, k)
+    if n_links is None:
+        return _exact(R, w, k, init, solver, loop_options, float(tol_deg), atol, t0, as_rot, return_result)
     n = int(n_links)
     name, opts = _solver_and_options(solver, loop_options)
     active = np.flatnonzero(w > 0)
@@ -290,16 +319,51 @@ def karcher_mean(
     return _karcher_out(R, w, chains, mean, radius, results, t0, n, as_rot, return_result)
 
 
-def _karcher_out(R, w, chains, mean, radius, results, t0, n, as_rot, return_result):
+def _exact(R, w, k, init, solver, loop_options, tol_deg, atol, t0, as_rot, return_result):
+    """Exact mode of :func:`karcher_mean`: levels 1, 2, … extrapolated in 1/n² (karcher_exact)."""
+    name, opts = _solver_and_options(solver, loop_options)
+    active = np.flatnonzero(w > 0)
+    Ra, wa = R[active], w[active]
+    radius, _ = enclosing_radius(Ra)
+    if active.size == 1:
+        chains = np.full((k, 2, 3, 3), np.nan)
+        chains[active[0]] = Ra[0]
+        return _karcher_out(R, w, chains, Ra[0].copy(), radius, {}, t0, 1, as_rot, return_result)
+    if isinstance(init, str):
+        if init != "paper":
+            raise SingvalError(f"init must be 'paper' or an array; got {init!r}.")
+        mean0 = (wa[:, None, None] * Ra).sum(axis=0)  # the Euclidean centroid, as in the paper
+    else:
+        I0 = np.asarray(init, dtype=float)
+        if I0.shape == (3, 3):
+            mean0, _ = _as_rotations(I0, "init", atol=max(atol, 1e-4))
+        elif I0.ndim == 4 and I0.shape[0] == k and I0.shape[2:] == (3, 3):
+            ends = I0[active, -1]
+            if not np.all(np.isfinite(ends)):
+                raise ParameterValueError("init chains of positive-weight inputs contain NaN or inf.")
+            mean0 = project_to_rotations(ends.mean(axis=0))
+        else:
+            raise ShapeError(f"init must be 'paper', a rotation (3, 3) or chains ({k}, n+1, 3, 3); got shape "
+                             f"{I0.shape}.")
+    ex = refine_mean(Ra, wa, mean0, name, opts, tol_deg)
+    n = ex.levels[-1]
+    chains = np.full((k, n + 1, 3, 3), np.nan)
+    chains[active] = ex.chains
+    sol = _karcher_out(R, w, chains, ex.mean, radius, ex.results, t0, n, as_rot, True, stacklevel=5)
+    sol.levels, sol.level_means, sol.change_deg = ex.levels, ex.level_means, ex.change_deg
+    return sol if return_result else _maybe_rotation(sol.mean, as_rot)
+
+
+def _karcher_out(R, w, chains, mean, radius, results, t0, n, as_rot, return_result, stacklevel=4):
     active = np.flatnonzero(w > 0)
     if radius >= np.pi / 2:
         radius = min(radius, enclosing_radius(R[active], mean[None])[0])
     unique = radius < np.pi / 2
     if not unique:
-        _uniqueness_warning(radius, stacklevel=4)  # -> karcher_mean's caller
+        _uniqueness_warning(radius, stacklevel=stacklevel)  # -> karcher_mean's caller
     energy = float((w[active] * discrete_energy(chains[active])).sum())
     sol = KarcherSolution(mean=mean, geodesics=chains, weights=w, energy=energy, radius=radius, unique=unique,
-                          results=results, time=time.perf_counter() - t0)
+                          results=results, time=time.perf_counter() - t0, n_links=n)
     if return_result:
         return sol
     return _maybe_rotation(mean, as_rot)

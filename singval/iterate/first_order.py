@@ -1,0 +1,121 @@
+"""First-order conic solvers in the loop: check each step's map by SVD, redo a failing step tighter.
+
+A first-order method meets its constraints only to about its ``eps``. A backend that says so with
+:meth:`~singval.solvers.base.Backend.bound_margin` > 0 solves with every LMI tightened by that margin; the
+loop checks the map of each step against the real bounds (:data:`FIRST_ORDER_ACCEPT_RTOL`) before accepting
+it and, when it misses them, redoes the step once from the same anchors with a :data:`TIGHTER_EPS_FACTOR`-times
+smaller ``eps`` (same margin). A step that still misses falls to the loop's usual rule (back to the last point that met the bounds);
+with no such point the map is kept and its certificate fails loudly (``bound_violated``).
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FIRST_ORDER_ACCEPT_RTOL", "TIGHTER_EPS_FACTOR", "FirstOrderGuard", "anchor_values", "redo_tighter",
+           "tighter_options"]
+
+log = logging.getLogger("singval")
+
+#: A first-order step is accepted when its bound violation (σ units) is at most this times max(1, σmax):
+#: the app certificates allow 1e-4 relative; SINGVAL_ADMM checks its maps at 2e-5 likewise.
+FIRST_ORDER_ACCEPT_RTOL = 2e-5
+#: The redo of a step that missed the bounds runs at ``eps / TIGHTER_EPS_FACTOR`` (and 4x the iteration cap).
+TIGHTER_EPS_FACTOR = 100.0
+
+
+def tighter_options(options: dict) -> dict:
+    """``options`` with ``eps_abs``/``eps_rel`` divided by :data:`TIGHTER_EPS_FACTOR` (floor 1e-9)."""
+    out = dict(options)
+    for key in ("eps_abs", "eps_rel"):
+        out[key] = max(1e-9, float(options.get(key, 1e-4)) / TIGHTER_EPS_FACTOR)
+    out["max_iters"] = 4 * int(options.get("max_iters", 100_000))
+    return out
+
+
+def anchor_values(rewriter: Any) -> list[np.ndarray]:
+    """Copies of the anchors' current values (to redo a step from them)."""
+    return [np.array(a.value, copy=True) for a in rewriter.anchors]
+
+
+def redo_tighter(driver: Any, backend: Any, options: dict, anchors_before: list[np.ndarray], index: int,
+                 violation: float) -> Any | None:
+    """Redo step ``index`` from ``anchors_before`` at a tighter eps; its StepInfo if its map meets the bounds.
+
+    Parameters
+    ----------
+    driver : singval.iterate.driver.Driver
+    backend : Backend
+        The run's backend (its :meth:`~singval.solvers.base.Backend.bound_margin` is > 0).
+    options : dict
+        The run's solver options (the margin stays the one they imply).
+    anchors_before : list of ndarray
+        :func:`anchor_values` before the step.
+    index : int
+    violation : float
+        How far the step's map missed (for the log).
+
+    Returns
+    -------
+    StepInfo or None
+        None when the redo fails or misses the bounds too (the loop then steps back).
+    """
+    from singval.errors import SolverError
+    from singval.iterate.driver import OK
+    from singval.iterate.points import breaks_bounds
+
+    rewriter = driver.rewriter
+    for a, v in zip(rewriter.anchors, anchors_before, strict=True):
+        a.value = v
+    log.info("iteration %d: %s's map missed the bounds by %.3g; redoing the step at eps/%g", index, backend.name,
+             violation, TIGHTER_EPS_FACTOR)
+    saved = driver.session
+    driver.session = backend.session(rewriter, tighter_options(options), warm_start=False,
+                                     margin=backend.bound_margin(options))
+    try:
+        info, _ = driver.one("main", index)
+    except SolverError as exc:
+        log.warning("the tighter re-solve of iteration %d failed (%s)", index, exc)
+        return None
+    finally:
+        driver.session = saved
+    if info.status not in OK:
+        return None
+    left = breaks_bounds(driver.problem, rewriter, FIRST_ORDER_ACCEPT_RTOL)
+    if left is not None:
+        log.warning("iteration %d: the tighter re-solve still misses the bounds by %.3g", index, left)
+        return None
+    return info
+
+
+class FirstOrderGuard:
+    """The main phase's check of a first-order backend's steps (used when ``backend.bound_margin(options) > 0``).
+
+    Parameters
+    ----------
+    backend : Backend
+    options : dict
+        The run's solver options.
+    """
+
+    def __init__(self, backend: Any, options: dict) -> None:
+        self.backend = backend
+        self.options = dict(options)
+        self.before: list[np.ndarray] = []
+
+    def remember(self, rewriter: Any) -> None:
+        """Keep the anchors a step starts from (a redo starts from them too)."""
+        self.before = anchor_values(rewriter)
+
+    def check(self, driver: Any, index: int, info: Any) -> tuple[Any, bool]:
+        """``(info, missed)``: the step (or its tighter redo) and whether its map still misses the bounds."""
+        from singval.iterate.points import breaks_bounds
+
+        violation = breaks_bounds(driver.problem, driver.rewriter, FIRST_ORDER_ACCEPT_RTOL)
+        if violation is None:
+            return info, False
+        redone = redo_tighter(driver, self.backend, self.options, self.before, index, violation)
+        return (info, True) if redone is None else (redone, False)

@@ -1,0 +1,72 @@
+"""First-order solvers (SCS) in the loop: LMIs tightened inside, each step's map checked by SVD, a tighter redo."""
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import singval as sv
+from singval.iterate import first_order
+from singval.solvers.cvxpy_backend import FIRST_ORDER_MARGIN, CvxpyBackend
+
+
+def clipped_problem(m=6, seed=1):
+    """min ||X − T||² s.t. 0.5 <= σ(X_j) <= 1.5: the optimum clips T_j's singular values (det T_j > 0)."""
+    rng = np.random.default_rng(seed)
+    axes = rng.standard_normal((m, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    R = Rotation.from_rotvec(np.radians(rng.uniform(20, 120, m))[:, None] * axes).as_matrix()
+    T = R @ np.stack([np.diag(rng.choice([0.2, 0.35, 1.0, 2.0, 3.0], 3, replace=False)) for _ in range(m)])
+    U, s, Vt = np.linalg.svd(T)
+    X_star = U @ (np.clip(s, 0.5, 1.5)[..., None] * Vt)
+    X = cp.Variable((m, 3, 3))
+    anchor = sv.Anchor(value=sv.project_to_rotations(T), expr=X)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(X - T)),
+                      [sv.sigma_max(X) <= 1.5, sv.sigma_min(X, anchor=anchor) >= 0.5])
+    return prob, X, X_star
+
+
+def test_scs_maps_lie_strictly_inside_the_bounds_by_the_margin():
+    prob, X, X_star = clipped_problem()
+    res = sv.solve(prob, solver="SCS")
+    assert res.status == "converged"
+    s = np.linalg.svd(X.value, compute_uv=False)
+    margin = CvxpyBackend("SCS").bound_margin({"eps_abs": 1e-5, "eps_rel": 1e-5})
+    assert margin == pytest.approx(FIRST_ORDER_MARGIN * 1e-5)
+    # inside by (about) the margin, not on the bound to within SCS's eps
+    assert s.max() <= 1.5 - 0.5 * margin and s.min() >= 0.5 + 0.5 * margin
+    np.testing.assert_allclose(X.value, X_star, atol=5 * margin)  # the clipped SVD, up to the margin
+
+
+def test_a_step_that_misses_the_bounds_is_redone_tighter(monkeypatch):
+    """The second SCS solve returns a map 2% outside σmax <= 1.5: the loop redoes that step from the same
+    anchors at eps/100 and carries on; the final map meets the bounds by numpy SVD."""
+    from singval.solvers.cvxpy_backend import CvxpySession
+    from singval.solvers.direct import DirectSession
+
+    prob, X, X_star = clipped_problem()
+    calls = []
+
+    def flaky(real):
+        def solve(self, phase1=False):
+            info = real(self, phase1)
+            calls.append(self.options["eps_abs"])
+            if len(calls) == 2:
+                X.value = X.value * 1.02
+            return info
+        return solve
+
+    for cls in (CvxpySession, DirectSession):
+        monkeypatch.setattr(cls, "solve", flaky(cls.solve))
+    res = sv.solve(prob, solver="SCS")
+    assert calls[2] == pytest.approx(1e-5 / first_order.TIGHTER_EPS_FACTOR)  # the redo of step 1
+    assert all(c == pytest.approx(1e-5) for i, c in enumerate(calls) if i != 2)
+    assert res.status == "converged"
+    s = np.linalg.svd(X.value, compute_uv=False)
+    assert s.max() <= 1.5 and s.min() >= 0.5
+    np.testing.assert_allclose(X.value, X_star, atol=2e-3)
+
+
+def test_clarabel_is_not_tightened():
+    assert CvxpyBackend("CLARABEL").bound_margin({"tol_feas": 1e-8}) == 0.0
+    assert CvxpyBackend("SCS").capabilities.first_order
