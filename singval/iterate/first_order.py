@@ -4,8 +4,8 @@ A first-order method meets its constraints only to about its ``eps``. A backend 
 :meth:`~singval.solvers.base.Backend.bound_margin` > 0 solves with every LMI tightened by that margin; the
 loop checks the map of each step against the real bounds (:data:`FIRST_ORDER_ACCEPT_RTOL`) before accepting
 it and, when it misses them, redoes the step once from the same anchors with a :data:`TIGHTER_EPS_FACTOR`-times
-smaller ``eps`` (same margin). A step that still misses falls to the loop's usual rule (back to the last point that met the bounds);
-with no such point the map is kept and its certificate fails loudly (``bound_violated``).
+smaller ``eps`` (same margin). A step that still misses falls to the loop's usual rule (back to the last point
+that met the bounds); with no such point the map is kept and its certificate fails loudly (``bound_violated``).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ FIRST_ORDER_ACCEPT_RTOL = 2e-5
 TIGHTER_EPS_FACTOR = 100.0
 
 
-def tighter_options(options: dict) -> dict:
+def tighter_options(options: dict[str, Any]) -> dict[str, Any]:
     """``options`` with ``eps_abs``/``eps_rel`` divided by :data:`TIGHTER_EPS_FACTOR` (floor 1e-9)."""
     out = dict(options)
     for key in ("eps_abs", "eps_rel"):
@@ -41,7 +41,7 @@ def anchor_values(rewriter: Any) -> list[np.ndarray]:
     return [np.array(a.value, copy=True) for a in rewriter.anchors]
 
 
-def redo_tighter(driver: Any, backend: Any, options: dict, anchors_before: list[np.ndarray], index: int,
+def redo_tighter(driver: Any, backend: Any, options: dict[str, Any], anchors_before: list[np.ndarray], index: int,
                  violation: float) -> Any | None:
     """Redo step ``index`` from ``anchors_before`` at a tighter eps; its StepInfo if its map meets the bounds.
 
@@ -101,7 +101,7 @@ class FirstOrderGuard:
         The run's solver options.
     """
 
-    def __init__(self, backend: Any, options: dict) -> None:
+    def __init__(self, backend: Any, options: dict[str, Any]) -> None:
         self.backend = backend
         self.options = dict(options)
         self.before: list[np.ndarray] = []

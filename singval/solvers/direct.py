@@ -23,6 +23,7 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import cvxpy as cp
 import numpy as np
@@ -102,7 +103,8 @@ class _Block:
     d: int
 
 
-def _lowering_hook(blocks: list[_Block]):
+def _lowering_hook(blocks: list[_Block]) -> Callable[[SigmaMin, cp.Expression, cp.Expression],
+                                                                list[Constraint]]:
     def hook(atom: SigmaMin, A: cp.Expression, level: cp.Expression) -> list[Constraint]:
         d = int(A.shape[-1])
         m = int(np.prod(A.shape[:-2], dtype=int))
@@ -155,7 +157,10 @@ def _svec_pattern(m: int, d: int, upper: bool, sqrt2: bool) -> tuple[np.ndarray,
     for k, (a, b) in enumerate(pairs):
         for c in range(d):
             if a == b:
-                rows.append(k), yi.append(c * d + a), ri.append(c * d + a), fac.append(1.0)
+                rows.append(k)
+                yi.append(c * d + a)
+                ri.append(c * d + a)
+                fac.append(1.0)
             else:
                 rows += [k, k]
                 yi += [c * d + b, c * d + a]
@@ -174,7 +179,8 @@ def _svec_pattern(m: int, d: int, upper: bool, sqrt2: bool) -> tuple[np.ndarray,
 class _Compiled:
     """The anchor-free cone program of one phase, and how to append the anchored rows to it."""
 
-    def __init__(self, rewriter: Rewriter, solver: str, options: dict, phase1: bool, margin: float = 0.0) -> None:
+    def __init__(self, rewriter: Rewriter, solver: str, options: dict[str, Any], phase1: bool,
+                 margin: float = 0.0) -> None:
         self.blocks: list[_Block] = []
         self.problem = rewriter.rewrite(phase1=phase1, min_lmi=_lowering_hook(self.blocks), margin=margin)
         self.data, self.chain, self.inverse = self.problem.get_problem_data(
@@ -221,7 +227,7 @@ class _Compiled:
                 return dict(inv.var_offsets)
         raise _NotDirect("no ConeMatrixStuffing in CVXPY's chain")
 
-    def data_for_anchors(self) -> dict:
+    def data_for_anchors(self) -> dict[str, Any]:
         """The solver's data with the anchored PSD rows for the anchors' current values appended."""
         parts = [self._base_values]
         for b, ri, fac, ones in self._value_parts:
@@ -257,7 +263,7 @@ class DirectSession(Session):
         Makes the session used when the problem cannot be assembled directly (a compile per solve).
     """
 
-    def __init__(self, rewriter: Rewriter, solver: str, options: dict, *, warm_start: bool, verbose: bool,
+    def __init__(self, rewriter: Rewriter, solver: str, options: dict[str, Any], *, warm_start: bool, verbose: bool,
                  margin: float = 0.0, fallback: Callable[[], Session] | None = None) -> None:
         self.rewriter = rewriter
         self._make_fallback = fallback
@@ -267,7 +273,7 @@ class DirectSession(Session):
         self.warm_start = warm_start
         self.verbose = verbose
         self._compiled: dict[bool, _Compiled | None] = {}
-        self._caches: dict[bool, dict] = {False: {}, True: {}}
+        self._caches: dict[bool, dict[str, Any]] = {False: {}, True: {}}
         self._fallback: Session | None = None
         self.fallback_reason: str | None = None
 
