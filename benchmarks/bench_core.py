@@ -162,13 +162,16 @@ def summarise(rows: list[dict]) -> str:
             if sel:
                 per[path] = sel
         for path, sel in per.items():
-            mean = lambda k: float(np.mean([r[k] for r in sel]))
+            def mean(k, sel=sel):
+                return float(np.mean([r[k] for r in sel]))
             wall = mean("wall")
             ratio = wall / float(np.mean([r["wall"] for r in per["direct"]])) if "direct" in per else float("nan")
-            sit = float(np.sum([r["solve"] - r["setup"] for r in sel]) / max(1, np.sum([r["solver_iters"] for r in sel])))
+            iters = max(1, np.sum([r["solver_iters"] for r in sel]))
+            sit = float(np.sum([r["solve"] - r["setup"] for r in sel]) / iters)
             lines.append(f"| {m} | {solver} | {path} | {mean('rewrite'):.2f} | {mean('compile'):.2f} | "
                          f"{mean('setup'):.2f} | {mean('solve'):.2f} | {mean('solver_iters'):.0f} | {wall:.2f} | "
-                         f"{ratio:.2f} | {sit * 1e3:.1f} ms | {sel[0]['objective']:.6f} | {sel[0]['peak_rss_gib']:.2f} |")
+                         f"{ratio:.2f} | {sit * 1e3:.1f} ms | {sel[0]['objective']:.6f} | "
+                         f"{sel[0]['peak_rss_gib']:.2f} |")
     return "\n".join(lines)
 
 

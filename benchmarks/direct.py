@@ -29,10 +29,14 @@ def svec_op(n: int, m: int, kind: str) -> sp.csr_matrix:
         rng = range(c, n) if kind == "scs" else range(0, c + 1)
         for i in rng:
             if i == c:
-                rows.append(r); cols.append(i * n + c); vals.append(1.0)
+                rows.append(r)
+                cols.append(i * n + c)
+                vals.append(1.0)
             else:
                 for a, b in ((i, c), (c, i)):
-                    rows.append(r); cols.append(a * n + b); vals.append(np.sqrt(2) / 2)
+                    rows.append(r)
+                    cols.append(a * n + b)
+                    vals.append(np.sqrt(2) / 2)
             r += 1
     S = sp.csr_matrix((vals, (rows, cols)), shape=(r, n * n))
     return sp.block_diag([S] * m, format="csr") if m > 1 else S
@@ -68,7 +72,7 @@ class DirectBcd:
         ``objective_scale`` multiplies the objective (the same factor singval uses for SCS).
         """
         t0 = time.perf_counter()
-        m, d, N = self.m, self.d, self.N
+        m, d = self.m, self.d
         S6 = svec_op(2 * d, m, kind)
         S3 = svec_op(d, m, kind)
         L = anchored_product_op(R) @ self.D
@@ -92,10 +96,7 @@ def solve_scs(P, q, A, b, cones, opts, warm=None):
     t0 = time.perf_counter()
     solver = scs.SCS(data, {"z": cones["z"], "l": cones["l"], "s": cones["s"]}, verbose=False, **opts)
     t1 = time.perf_counter()
-    if warm is not None:
-        sol = solver.solve(warm_start=True, x=warm["x"], y=warm["y"], s=warm["s"])
-    else:
-        sol = solver.solve()
+    sol = solver.solve(warm_start=True, x=warm["x"], y=warm["y"], s=warm["s"]) if warm is not None else solver.solve()
     t2 = time.perf_counter()
     return sol, t1 - t0, t2 - t1, sol["info"]["iter"], sol["info"]["status"]
 

@@ -166,11 +166,13 @@ def run_variant(key: str, u0_path: str, budget: float) -> dict:
     planned = sum(n for _, n in spec["stages"])
     cert = sv.certify(fmap.differentials(), distortion=C, orientation=True)
     handle_err = float(np.abs(fmap.U[idx] - tgt).max())
-    tot = lambda k: float(sum((r.get(k) or 0.0) for r in iters))
+    def tot(k):
+        return float(sum((r.get(k) or 0.0) for r in iters))
     return dict(key=key, lever=lever, label=label, size=spec["size"], m=len(T), solver=spec["solver"],
                 outer=len(iters), planned=planned, budget_stop=stopped and len(iters) < planned,
                 settings=json.dumps(dict(stages=spec["stages"], warm_start=spec["warm_start"], opts=spec["opts"],
-                                         anchor_mode=spec["anchor_mode"])), wall=wall, restage=restage, rewrite=tot("rewrite_time"),
+                                         anchor_mode=spec["anchor_mode"])), wall=wall, restage=restage,
+                rewrite=tot("rewrite_time"),
                 compile=tot("compile_time"), setup=tot("setup_time"), solve=tot("solve_time"),
                 reanchor=tot("reanchor_time"), solver_iterations=int(tot("solver_iterations")),
                 objective=float(results[-1].objective), loop_status=results[-1].status,
@@ -192,14 +194,16 @@ def _row(r, base=None):
     rel = f"{r['wall'] / base['wall']:.2f}×" if base and "wall" in base else "–"
     label = r["label"] + (f" **(budget: stopped after {r['outer']} of {r['planned']} iterations)**"
                           if r.get("budget_stop") else "")
-    cert = f"{r['max_distortion']:.6f} {'✓' if r['certified'] else '✗'}" + (f" ({r['flips']} flips)" if r["flips"] else "")
+    cert = (f"{r['max_distortion']:.6f} {'✓' if r['certified'] else '✗'}"
+            + (f" ({r['flips']} flips)" if r["flips"] else ""))
     return (f"| {label} | {r['wall']:.1f} | {rel} | {r['rewrite']:.2f} | {r['compile']:.2f} | {r['setup']:.2f} | "
             f"{r['solve']:.1f} | {r['reanchor']:.2f} | {r['solver_iterations']} | {r['objective']:.6f} | {cert} | "
             f"{r['handle_err']:.1e} | {r['peak_rss_gib']:.2f} |")
 
 
-HEAD = ("| variant | wall s | vs baseline | rewrite s | compile s | SCS set-up s | solve s | re-anchor s | solver its | "
-        "final ARAP objective | certified max distortion (≤ 2) | handle err | peak RSS GiB |\n" + "|---" * 13 + "|")
+HEAD = ("| variant | wall s | vs baseline | rewrite s | compile s | SCS set-up s | solve s | re-anchor s | "
+        "solver its | final ARAP objective | certified max distortion (≤ 2) | handle err | peak RSS GiB |\n"
+        + "|---" * 13 + "|")
 
 
 def report(rows: list[dict], prep_rows: list[dict], runs: list[tuple[str, float]]) -> str:
@@ -250,9 +254,9 @@ def report(rows: list[dict], prep_rows: list[dict], runs: list[tuple[str, float]
                 "(`anchor_mode=\"constant\"`, `PARAMETER_MODE_MAX_ANCHORS = 0`) re-runs the rewrite and the full "
                 "CVXPY compile every iteration with the anchors as constants; rewrite + compile is what reusing the "
                 "anchor-independent parts could save at most (a reuse would still have to refill the anchor-"
-                "dependent entries). A reuse of only the anchor-independent parts is not switchable from the public API "
-                "(no option keeps the compiled structure and refills the anchor columns); the only reuse offered is "
-                "`anchor_mode=\"parameter\"` (DPP), measured below.", "",
+                "dependent entries). A reuse of only the anchor-independent parts is not switchable from the public "
+                "API (no option keeps the compiled structure and refills the anchor columns); the only reuse offered "
+                "is `anchor_mode=\"parameter\"` (DPP), measured below.", "",
                 "| run | iteration | rewrite s | compile s | SCS set-up s | solve s (incl. set-up) | re-anchor s | "
                 "rewrite+compile share of the iteration |", "|---|---|---|---|---|---|---|---|"])
     shares = []
@@ -269,7 +273,8 @@ def report(rows: list[dict], prep_rows: list[dict], runs: list[tuple[str, float]
                            f"{100 * sh:.1f}% |")
     if shares:
         a = np.array(shares)
-        out.append(f"| all {len(a)} SCS 2k iterations | mean | – | {a[:, 0].mean():.2f} (rewrite+compile) | – | – | – | "
+        out.append(f"| all {len(a)} SCS 2k iterations | mean | – | {a[:, 0].mean():.2f} (rewrite+compile) | – | – "
+                   "| – | "
                    f"{100 * a[:, 2].mean():.1f}% (min {100 * a[:, 2].min():.1f}%, max {100 * a[:, 2].max():.1f}%) |")
     out.extend(["", "The reuse the API offers, `anchor_mode=\"parameter\"` (594 tets, CLARABEL, 2 iterations; "
                 "compare the constant-anchor CLARABEL 594-tet row in section 5):", "",

@@ -75,7 +75,7 @@ def run_eqc_cube(solver: str, quick: bool) -> dict:
     res = extremal_quasiconformal(V, T, [Handle(corners, targets, "corners")], solver=solver, init="aaap")
     wall = time.perf_counter() - t0
     tc = time.perf_counter()
-    res.certificate  # computed inside; time a fresh certification for the split
+    _ = res.certificate  # computed inside; time a fresh certification for the split
     from singval.mesh import element_differentials
     from singval.metrics import certify
 
@@ -183,7 +183,7 @@ def param_rows_from_table1(path: Path) -> list[dict]:
         for r in csv.DictReader(f):
             if not r.get("n_tets") or int(r["n_tets"]) < 40000:
                 continue
-            num = lambda k: float(r[k]) if r.get(k) else 0.0  # noqa: E731
+            num = lambda k, r=r: float(r[k]) if r.get(k) else 0.0  # noqa: E731
             out.append(dict(problem="param", solver=r["solver"], size=int(r["n_tets"]), wall=num("time_total_s"),
                             outer=int(r["iterations"]), status=r["status"],
                             compile=num("time_init_compile_s") + num("time_our_compile_s"),
@@ -234,7 +234,8 @@ def main() -> None:
                     continue
                 tag = f"{problem}{'' if size == '-' else ':' + size} {solver}"
                 print(f"[paper_scale] {tag} ...", file=sys.stderr, flush=True)
-                cmd = [sys.executable, __file__, "--worker", problem, solver, size] + (["--quick"] if args.quick else [])
+                cmd = ([sys.executable, __file__, "--worker", problem, solver, size]
+                       + (["--quick"] if args.quick else []))
                 try:
                     out = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout)
                 except subprocess.TimeoutExpired:
@@ -274,7 +275,7 @@ def write(rows: list[dict], out: Path, args) -> None:
         paper = PAPER_SECONDS.get(base)
         wall = r.get("wall")
         speed = f"{paper / wall:.0f}×" if paper and wall else "–"
-        g = lambda k, f="{:.2f}": f.format(r[k]) if isinstance(r.get(k), (int, float)) else "–"  # noqa: E731
+        g = lambda k, f="{:.2f}", r=r: f.format(r[k]) if isinstance(r.get(k), (int, float)) else "–"  # noqa: E731
         lines.append(f"| {r['problem']} | {r['solver']} | {r.get('size', '–')} | {g('wall')} | "
                      f"{paper if paper else '–'} | {speed} | {r.get('outer', '–')} | {r.get('solves', '–')} | "
                      f"{r.get('solver_iterations', '–')} | {g('rewrite')} | {g('compile')} | {g('setup')} | "

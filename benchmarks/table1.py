@@ -37,8 +37,8 @@ warnings.filterwarnings("ignore", message="Solution may be inaccurate")
 
 from csvrows import read_rows  # noqa: E402
 
-from singval.apps.parameterization import parameterize
-from singval.errors import SingvalError
+from singval.apps.parameterization import parameterize  # noqa: E402
+from singval.errors import SingvalError  # noqa: E402
 
 #: name -> parameterize() arguments. k is chosen per model (measured): the smallest of the values
 #: tried for which the phase-I finds a bcd(k) map, so that the bound is active.
@@ -171,7 +171,8 @@ def markdown(rows: list[dict], wall: float, argv: list[str]) -> str:
             opt = r["time_our_compile_s"] + r["time_our_solve_s"]
             lines.append(f"- {r['model']} ({r['n_tets']} tets, {r['solver']}): the Dirichlet stage (the paper's "
                          f"timed part) took {opt / 60:.1f} min = {opt / 60 / PAPER_MINUTES_40K:.2f} × 28 min; "
-                         f"the whole pipeline (tets cached, layout, phase-I, f_init, f_our) {r['time_total_s'] / 60:.1f} "
+                         "the whole pipeline (tets cached, layout, phase-I, f_init, f_our) "
+                         f"{r['time_total_s'] / 60:.1f} "
                          f"min = {r['time_total_s'] / 60 / PAPER_MINUTES_40K:.2f} × 28 min.")
     if NOTES.exists():
         lines += ["", NOTES.read_text().rstrip()]

@@ -36,7 +36,8 @@ def main(seed: int = 0, m: int = 8, low: float = 0.5, high: float = 1.5) -> int:
                       f"{cert.sigma_max.min():.6f} … {cert.sigma_max.max():.6f}", str(cert.flips),
                       "[green]yes[/]" if cert.ok else "[red]NO[/]", f"{res.total_time:.2f} s")
     s = np.linalg.svd(targets, compute_uv=False)
-    console.print(f"targets: σ in [{s.min():.3f}, {s.max():.3f}], {int(np.sum(np.linalg.det(targets) < 0))} with det < 0")
+    flipped = int(np.sum(np.linalg.det(targets) < 0))
+    console.print(f"targets: σ in [{s.min():.3f}, {s.max():.3f}], {flipped} with det < 0")
     console.print(table)
     console.print("σ ranges are from numpy SVD of the returned matrices, independent of the solver.")
     return 3 if failed else 0

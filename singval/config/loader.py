@@ -230,7 +230,8 @@ def _data_path(data: Any, loc: Sequence[Any], err_type: str) -> PathKey:
     path: list[str | int] = []
     cur = data
     for i, part in enumerate(loc):
-        if isinstance(cur, dict) and part in cur or isinstance(cur, list) and isinstance(part, int) and 0 <= part < len(cur):
+        if (isinstance(cur, dict) and part in cur
+                or isinstance(cur, list) and isinstance(part, int) and 0 <= part < len(cur)):
             path.append(part)
             cur = cur[part]
         elif i == len(loc) - 1 and err_type == "missing" and isinstance(part, str):

@@ -34,7 +34,8 @@ def dirichlet(fmap: SimplicialMap) -> cp.Expression:
     -------
     cvxpy.Expression, shape ()
     """
-    return _tagged(_quad(fmap.x, fmap.dirichlet_hessian), QuadraticInX(fmap.x, fmap.dirichlet_hessian, name="dirichlet"))
+    return _tagged(_quad(fmap.x, fmap.dirichlet_hessian),
+                   QuadraticInX(fmap.x, fmap.dirichlet_hessian, name="dirichlet"))
 
 
 def arap(fmap: SimplicialMap, anchor: Anchor | None = None) -> cp.Expression:

@@ -225,5 +225,5 @@ def write_failure_outputs(rows: Sequence[dict], cfg: RunConfigBase, folder: Path
         plot_convergence(rows, Path(folder) / "convergence.png", title=f"{cfg.name or cfg.app} ({cfg.app}): {status}",
                          bound=bound)
         files.append("convergence.png")
-    return {"history": list(rows), "totals": history_totals(rows), "iterations": history_totals(rows)["main_iterations"],
-            "certificate": None, "files": files}
+    return {"history": list(rows), "totals": history_totals(rows),
+            "iterations": history_totals(rows)["main_iterations"], "certificate": None, "files": files}

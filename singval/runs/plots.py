@@ -83,7 +83,7 @@ def plot_convergence(rows: Sequence[dict], path: str | os.PathLike, *, title: st
     if failed.any():
         ax.plot(x[failed], np.full(failed.sum(), 0.04), "x", ms=8, mew=2, color="#d62728",
                 transform=ax.get_xaxis_transform(), label="solve not optimal (" + ", ".join(
-                    sorted({str(r.get("status")) for r, f in zip(rows, failed) if f})) + ")")
+                    sorted({str(r.get("status")) for r, f in zip(rows, failed, strict=False) if f})) + ")")
     if len(rows):
         from matplotlib.ticker import MaxNLocator
 

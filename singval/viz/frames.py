@@ -129,7 +129,7 @@ def plot_geodesic(paths: np.ndarray, slerps: np.ndarray, per_path: Sequence[dict
     ax.set_title(f"ours (solid) vs scipy Slerp (faint, wide); {sub}{_LEGEND}{more}", fontsize=7.5, color="#333333")
     e_ax, s_ax = fig.add_subplot(charts[0, 0]), fig.add_subplot(charts[0, 1])
     t = np.arange(n1) / n
-    for b, p in enumerate(per_path[:shown]):
+    for p in per_path[:shown]:
         err = np.asarray(p["slerp_error_deg"], dtype=float)
         inner = slice(1, n) if n > 1 else slice(0, 0)
         if n > 1:

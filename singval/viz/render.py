@@ -150,7 +150,7 @@ def _same_zoom(cameras: list) -> None:
     """Move each camera along its view direction to the largest camera distance."""
     dist = [np.linalg.norm(np.subtract(c.position, c.focal_point)) for c in cameras]
     far = max(dist)
-    for c, d0 in zip(cameras, dist):
+    for c, d0 in zip(cameras, dist, strict=False):
         f = np.asarray(c.focal_point)
         c.position = tuple(f + (np.asarray(c.position) - f) * (far / d0))
 
@@ -248,7 +248,7 @@ def render_surfaces(meshes: Sequence[MeshArrays], path: PathLike,
     if len(scalars) != k or (titles is not None and len(titles) != k):
         raise RenderError(f"got {k} meshes but {len(scalars)} scalar arrays / "
                           f"{len(titles) if titles is not None else 0} titles; pass one per mesh.")
-    polys = [_surface(V, T, s, scalar_name) for (V, T), s in zip(meshes, scalars)]
+    polys = [_surface(V, T, s, scalar_name) for (V, T), s in zip(meshes, scalars, strict=False)]
     if clim is None:
         vals = [p.cell_data[scalar_name] for p, _ in polys if scalar_name in p.cell_data]
         clim = color_range(vals, bound, floor=floor)
@@ -269,7 +269,7 @@ def render_surfaces(meshes: Sequence[MeshArrays], path: PathLike,
         try:
             plotter.set_background("white")
             mapper = None
-            for i, ((poly, dim), s) in enumerate(zip(polys, scalars)):
+            for i, ((poly, dim), s) in enumerate(zip(polys, scalars, strict=False)):
                 plotter.subplot(0, i)
                 actor = _add(plotter, poly, dim, scalar_name, s is not None, clim, cmap, show_edges,
                              camera)

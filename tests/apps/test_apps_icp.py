@@ -203,7 +203,7 @@ def test_bsi_icp_on_a_small_bent_pair_is_certified_and_fits_better(bent_pair, so
     assert A_cert.flips == 0
     fits = [h["fit_rms"] for h in res.history]
     assert fits[-1] < 0.8 * fits[0]
-    assert all(b <= a * (1 + 0.02) for a, b in zip(fits, fits[1:]))
+    assert all(b <= a * (1 + 0.02) for a, b in zip(fits, fits[1:], strict=False))
     assert [h["k"] for h in res.history] == pytest.approx([1.0, 1.1, 1.2, 1.2, 1.2])
     # the deformed source is the embedding of the volumetric map
     np.testing.assert_allclose(res.deformed, res.embedding.apply(res.map.U), atol=1e-12)

@@ -38,7 +38,8 @@ def riemannian_mean(R, w=None, n_links=None, iters=2000):
     for _ in range(iters):
         v = (M.inv() * Rs).as_rotvec()
         d = np.linalg.norm(v, axis=1)
-        c = np.ones_like(d) if n_links is None else np.where(d > 1e-12, n_links * np.sin(d / n_links) / np.maximum(d, 1e-300), 1.0)
+        c = (np.ones_like(d) if n_links is None
+             else np.where(d > 1e-12, n_links * np.sin(d / n_links) / np.maximum(d, 1e-300), 1.0))
         step = (w * c) @ v / (w * c).sum()
         M = M * Rotation.from_rotvec(step)
         if np.linalg.norm(step) < 1e-15:

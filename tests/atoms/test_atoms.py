@@ -30,7 +30,8 @@ def test_sigma_max_value_matches_closed_form_2x2():
 @pytest.mark.parametrize("solver", ["CLARABEL", "SCS"])
 def test_maximize_sigma_min_on_a_segment_matches_closed_form(solver):
     """max σmin(X) over X = (1-θ) P + θ Q, θ ∈ [0, 1]: the loop vs a grid of the closed form."""
-    rot = lambda t: np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    def rot(t):
+        return np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
     P = rot(0.4) @ np.diag([2.0, 0.3])
     Q = rot(1.1) @ np.diag([0.5, 1.6])
     theta = cp.Variable()
@@ -117,11 +118,11 @@ def test_bad_inputs_raise_singval_errors():
     with pytest.raises(ShapeError):
         sv.sigma_max(cp.Variable((2, 2, 3, 3)))
     with pytest.raises(BoundError):
-        sv.sigma_max(cp.Variable((3, 3))) <= -1.0
+        _ = sv.sigma_max(cp.Variable((3, 3))) <= -1.0
     with pytest.raises(BoundError):
-        sv.sigma_min(cp.Variable((2, 3, 3))) >= np.array([0.5, -0.1])
+        _ = sv.sigma_min(cp.Variable((2, 3, 3))) >= np.array([0.5, -0.1])
     with pytest.raises(BoundError):
-        sv.sigma_max(cp.Variable((3, 3))) <= float("nan")
+        _ = sv.sigma_max(cp.Variable((3, 3))) <= float("nan")
     with pytest.raises(ShapeError):
         sv.sigma_min(cp.Variable((2, 3, 3)), anchor=Anchor(shape=(3, 3)))
     with pytest.raises(ParameterValueError):

@@ -15,7 +15,8 @@ def test_paper_scale_quick_smoke(tmp_path):
            "--runs", "icp:SINGVAL_ADMM,karcher:CLARABEL,karcher:SINGVAL_ADMM", "--out", str(out)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert done.returncode == 0, done.stderr[-2000:]
-    rows = {(r["problem"], r["solver"]): r for r in csv.DictReader(open(out.with_suffix(".csv")))}
+    with open(out.with_suffix(".csv")) as fh:
+        rows = {(r["problem"], r["solver"]): r for r in csv.DictReader(fh)}
     assert rows[("icp", "SINGVAL_ADMM")]["status"] == "certified"
     assert rows[("karcher", "CLARABEL")]["status"] == "certified"
     assert rows[("karcher", "SINGVAL_ADMM")]["status"].startswith("n/a")  # outside the ADMM's structure

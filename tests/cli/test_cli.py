@@ -112,8 +112,8 @@ def test_main_returns_exit_code(tmp_path):
 def test_python_dash_m_entry_point(tmp_path):
     p = tmp_path / "c.yaml"
     p.write_text("app: deformation\nmesh: {generate: bar, counts: [3, 2, 2]}\nenergy: arap\nfoo: 1\n")
-    r = subprocess.run([sys.executable, "-m", "singval.cli", "validate", str(p)], capture_output=True, text=True, check=False,
-                       cwd=ROOT, env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+    r = subprocess.run([sys.executable, "-m", "singval.cli", "validate", str(p)], capture_output=True, text=True,
+                       check=False, cwd=ROOT, env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
     assert r.returncode == 2
     assert r.stdout == ""
     assert r.stderr.strip().count("\n") == 0 and f"{p}:4: foo: unknown key 'foo'" in r.stderr
@@ -127,4 +127,5 @@ def test_validate_inputs_builds_mesh_and_handles(tmp_path):
     p.write_text(TINY.replace("box: {min: [3, null, null]}", "box: {min: [9, null, null]}"))
     assert cli("validate", str(p)).exit_code == 0  # schema-valid ...
     r = cli("validate", "--inputs", str(p))  # ... but the box selects nothing
-    assert r.exit_code == 2 and f"{p}:5: handles.1 (moved): the selection contains no vertex" in r.output and "no vertex" in r.output
+    assert r.exit_code == 2 and f"{p}:5: handles.1 (moved): the selection contains no vertex" in r.output
+    assert "no vertex" in r.output

@@ -71,7 +71,8 @@ def test_good_config_resolves_defaults(tmp_path):
     [
         ("energy: arap", "energy: arap\nenergyy: 3", "energyy", 13, ["unknown key 'energyy'", "did you mean 'energy'"]),
         ("  counts: [4, 2, 2]", "  counts: [4, two, 2]", "mesh.counts.1", 4, ["valid integer", "'two'"]),
-        ("  - {type: bcd, k: 2}", "  - {type: bcd, k: 0.5}", "constraints.0.k", 14, ["greater than or equal to 1", "0.5"]),
+        ("  - {type: bcd, k: 2}", "  - {type: bcd, k: 0.5}", "constraints.0.k", 14,
+         ["greater than or equal to 1", "0.5"]),
         ("energy: arap", "energy: arapp", "energy", 12, ["'arap'", "'l1cm'", "'arapp'"]),
         ("app: deformation", "app: deformatoin", "app", 1, ["unknown application 'deformatoin'", "quasiconformal"]),
         ("      rotate: [[x, 30]]", "      rotate: [[x, 30]]\n      scale: 2", "handles.1.transform.scale", 12,

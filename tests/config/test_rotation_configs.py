@@ -102,7 +102,8 @@ def test_resolved_config_uses_from_and_round_trips(tmp_path):
     [
         (GEODESIC, "to: {quat: [0, 0, 0.7071068, 0.7071068]}", "to: {quat: [0, 0, 0.5, 0.5]}", "to.quat", 3,
          ["not a unit quaternion", "norm 0.707107", "normalize: true"]),
-        (GEODESIC, "[[0, -1, 0], [1, 0, 0], [0, 0, 1]]", "[[0, -1, 0], [1, 0.01, 0], [0, 0, 1]]", "pairs.0.to.matrix", 7,
+        (GEODESIC, "[[0, -1, 0], [1, 0, 0], [0, 0, 1]]", "[[0, -1, 0], [1, 0.01, 0], [0, 0, 1]]", "pairs.0.to.matrix",
+         7,
          ["not a rotation matrix", "RᵀR - I", "1e-06"]),
         (GEODESIC, "[[0, -1, 0], [1, 0, 0], [0, 0, 1]]", "[[0, -1, 0], [1, 0, 0], [0, 0, -1]]", "pairs.0.to.matrix", 7,
          ["det = -1", "reflection"]),

@@ -91,7 +91,7 @@ def test_geodesic_facts_match_scipy_slerp_recomputed_from_result_json(runs):
     ends = [(a, b) for _, a, b in cfg.endpoints()]
     assert len(res["paths"]) == len(ends) == res["facts"]["n_paths"] == 3
     worst = 0.0
-    for p, (a, b) in zip(res["paths"], ends):
+    for p, (a, b) in zip(res["paths"], ends, strict=False):
         path = rot(p["quaternions"])
         assert len(path) == n + 1
         # the ends are the config's rotations (converted here by scipy directly)
@@ -113,7 +113,8 @@ def test_geodesic_facts_match_scipy_slerp_recomputed_from_result_json(runs):
     assert f["orthogonality_error"] < 1e-12 and f["raw_flips"] == 0
     assert 1 - 1e-4 <= f["raw_sigma_min"] <= f["raw_sigma_max"] < 1 + 1e-3
     c = res["certificate"]
-    assert c["min_sigma_min"] == f["raw_sigma_min"] and c["checks"]["slerp_error_deg"]["value"] == f["max_slerp_error_deg"]
+    assert c["min_sigma_min"] == f["raw_sigma_min"]
+    assert c["checks"]["slerp_error_deg"]["value"] == f["max_slerp_error_deg"]
     assert res["iterations"] == len([r for r in res["history"] if r["phase"] == "main"])
 
 
@@ -159,7 +160,8 @@ def test_explore_facts_match_recomputation(runs):
     # Alexa's grid, recomputed: exp(Σ w_i log R_i)
     logs = C.as_rotvec()
     mine = Rotation.from_rotvec(W.reshape(-1, 4) @ logs).as_matrix().reshape(rows, cols, 3, 3)
-    assert angle(Rotation.from_matrix(alexa.reshape(-1, 3, 3)), Rotation.from_matrix(mine.reshape(-1, 3, 3))).max() < 1e-9
+    gap = angle(Rotation.from_matrix(alexa.reshape(-1, 3, 3)), Rotation.from_matrix(mine.reshape(-1, 3, 3)))
+    assert gap.max() < 1e-9
     np.testing.assert_allclose(ours[[0, 0, -1, -1], [0, -1, 0, -1]], C.as_matrix(), atol=1e-9)
     # border deviation by the library's closed form on the saved grids vs the writer's numerical search
     f = res["facts"]
@@ -195,7 +197,8 @@ def test_violated_certificate_gives_exit_3(tmp_path):
     assert "BOUND VIOLATED" in o.message and "slerp_error_deg" in o.message
     res = json.loads((tmp_path / "v" / "result.json").read_text())
     assert res["exit_code"] == 3 and not res["certificate"]["ok"]
-    assert not res["certificate"]["checks"]["slerp_error_deg"]["ok"] and res["certificate"]["checks"]["raw_sigma_min"]["ok"]
+    checks = res["certificate"]["checks"]
+    assert not checks["slerp_error_deg"]["ok"] and checks["raw_sigma_min"]["ok"]
     assert (tmp_path / "v" / "picture.png").is_file()
 
 

@@ -100,7 +100,8 @@ def test_admm_eqc_matches_clarabel():
     corners = np.flatnonzero(np.all((V.min(0) == V) | (V.max(0) == V), axis=1))
     rng = np.random.default_rng(0)
     h = [Handle(corners, V[corners] + 0.25 * rng.standard_normal((4, 2)))]
-    ks = {s: extremal_quasiconformal(V, T, h, solver=s, init="aaap").extra["final_k"] for s in ("CLARABEL", "SINGVAL_ADMM")}
+    ks = {s: extremal_quasiconformal(V, T, h, solver=s, init="aaap").extra["final_k"]
+          for s in ("CLARABEL", "SINGVAL_ADMM")}
     assert ks["SINGVAL_ADMM"] == pytest.approx(ks["CLARABEL"], rel=5e-3)
 
 

@@ -164,7 +164,7 @@ def plot_distortion_summary(rows: Sequence[dict], path: str | os.PathLike, *,
 
     pairs = list(dict.fromkeys(r["pair"] for r in rows))
     methods = list(methods or dict.fromkeys(r["method"] for r in rows))
-    colours = dict(zip(methods, ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange"]))
+    colours = dict(zip(methods, ["tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange"], strict=False))
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.2))
     x = np.arange(len(pairs))
     for m in methods:

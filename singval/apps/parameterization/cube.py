@@ -166,7 +166,7 @@ def _cut_edges(V, T, S, mask, snap, stats):
         chosen = bad[one_per_tet(T, bad, len(V))]
         splits, ts, masks, pts, moved = [], [], [], [], set()
 
-        def try_snap(v: int, w: int, t: float, m: int) -> bool:
+        def try_snap(v: int, w: int, t: float, m: int, S=S, F=F, mask=mask, moved=moved) -> bool:  # this round's
             """Move v's image to the crossing on edge (v, w) at parameter t from v, unless a triangle flips."""
             if _POP[mask[v]] != 1 or v in moved:
                 return False

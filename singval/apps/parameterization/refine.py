@@ -84,7 +84,7 @@ def split_edges(V: NDArray[np.float64], T: NDArray[np.int64], edges: NDArray[np.
     V = np.vstack([V, (1 - t)[:, None] * V[edges[:, 0]] + t[:, None] * V[edges[:, 1]]])
     N = n + len(edges)
     lo, hi = np.minimum(edges[:, 0], edges[:, 1]), np.maximum(edges[:, 0], edges[:, 1])
-    lookup = dict(zip((lo * N + hi).tolist(), range(n, N)))
+    lookup = dict(zip((lo * N + hi).tolist(), range(n, N), strict=False))
     out, drop = [], np.zeros(len(T), dtype=bool)
     for i, j in _PAIRS:
         k = np.minimum(T[:, i], T[:, j]) * N + np.maximum(T[:, i], T[:, j])

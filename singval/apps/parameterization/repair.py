@@ -205,7 +205,7 @@ def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tup
         log.info("repair (k %.4g): %d violating tets, region of %d tets (%d rings)", k, int(bad.sum()),
                  int(region.sum()), r)
 
-        def cb(rec):
+        def cb(rec, region=region, r=r):  # this round's region
             info["solves"] += 1
             if progress is not None:
                 row = rec.to_dict()

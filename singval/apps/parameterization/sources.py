@@ -81,7 +81,8 @@ def sample_path(name: str) -> Path:
         Unknown name, or the package holding it is not installed.
     """
     if name not in SAMPLES:
-        raise MeshError(f"unknown sample mesh {name!r}; use one of {', '.join(sorted(SAMPLES))} or a surface file path.")
+        raise MeshError(f"unknown sample mesh {name!r}; use one of {', '.join(sorted(SAMPLES))} "
+                        "or a surface file path.")
     package, rel, _ = SAMPLES[name]
     try:
         mod = __import__(package)

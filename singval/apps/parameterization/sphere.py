@@ -109,7 +109,7 @@ def mobius_centre(S: NDArray[np.float64], weights: NDArray[np.float64], F: NDArr
         Points on the unit sphere.
     """
     w = weights / weights.sum()
-    for it in range(max_iters):
+    for it in range(max_iters):  # noqa: B007 (the log below reports it)
         C = S[F].mean(axis=1)
         C /= np.maximum(np.linalg.norm(C, axis=1, keepdims=True), 1e-300)
         c = w @ C
@@ -234,7 +234,8 @@ def spherical_embedding(V: NDArray[np.float64], F: NDArray[np.int64], *, pole: i
             S_raw = embed(factor, radius)
             S_c = mobius_centre(S_raw, src_area, F)
             now = spread(S_c)
-            log.debug("spherical_embedding: balancing step %d, area spread %.4g, flipped %d", step, now, flipped_on_sphere(S_c, F))
+            log.debug("spherical_embedding: balancing step %d, area spread %.4g, flipped %d", step, now,
+                      flipped_on_sphere(S_c, F))
             if now < best_spread and flipped_on_sphere(S_c, F) == 0:
                 best, best_spread, info["steps"] = S_c, now, step
             if now <= balance_spread:

@@ -321,8 +321,8 @@ def plan_batch(
             continue
         combos = list(itertools.product(*[s.values for s in sweeps])) if sweeps else [()]
         for values in combos:
-            sweep = {s.key: v for s, v in zip(sweeps, values)}
-            sweep_ov = [s.override(v) for s, v in zip(sweeps, values)]
+            sweep = {s.key: v for s, v in zip(sweeps, values, strict=False)}
+            sweep_ov = [s.override(v) for s, v in zip(sweeps, values, strict=False)]
             for solver in (solvers or [None]):
                 for preset in (presets or [None]):
                     ovs = list(overrides) + sweep_ov

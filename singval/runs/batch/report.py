@@ -174,7 +174,7 @@ def plot_distortion(rows: Sequence[dict], solvers: Sequence[str], with_preset: b
     if data:
         pos = [solvers.index(s) + 1 for s in labels]
         parts = ax1.violinplot(data, positions=pos, showmedians=True, showextrema=True)
-        for body, s in zip(parts["bodies"], labels):
+        for body, s in zip(parts["bodies"], labels, strict=False):
             body.set_facecolor(col[s])
             body.set_alpha(0.5)
         for k in ("cmedians", "cmins", "cmaxes", "cbars"):
@@ -391,7 +391,8 @@ def to_html(blocks: Sequence[tuple], title: str) -> str:
         elif kind == "ul":
             out.append("<ul>" + "".join(f"<li>{_inline(it)}</li>" for it in b[1]) + "</ul>")
         elif kind == "table":
-            out.append("<table><thead><tr>" + "".join(f"<th>{_html_cell(h)}</th>" for h in b[1]) + "</tr></thead><tbody>")
+            head = "".join(f"<th>{_html_cell(h)}</th>" for h in b[1])
+            out.append("<table><thead><tr>" + head + "</tr></thead><tbody>")
             out.extend("<tr>" + "".join(f"<td>{_html_cell(c)}</td>" for c in r) + "</tr>" for r in b[2])
             out.append("</tbody></table>")
     out.append("</body></html>")

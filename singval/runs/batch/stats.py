@@ -84,7 +84,8 @@ def objective_gaps(by_problem: Mapping[str, Mapping[str, Mapping[str, Any]]]) ->
     (None when the run is not solved or nobody solved the problem). Objectives are minimised."""
     out: dict[str, dict[str, float | None]] = {}
     for p, runs in by_problem.items():
-        solved = [float(r["objective"]) for r in runs.values() if r.get("status") == SOLVED and _finite(r.get("objective"))]
+        solved = [float(r["objective"]) for r in runs.values()
+                  if r.get("status") == SOLVED and _finite(r.get("objective"))]
         best = min(solved) if solved else None
         out[p] = {s: (relative_difference(r.get("objective"), best) if r.get("status") == SOLVED else None)
                   for s, r in runs.items()}
