@@ -37,13 +37,13 @@ sys.path.insert(0, str(HERE.parent))
 
 warnings.filterwarnings("ignore", message="The problem has an expression with dimension greater than 2")
 
-import cvxpy as cp
-from scipy.spatial.transform import Rotation, Slerp
+import cvxpy as cp  # noqa: E402
+from scipy.spatial.transform import Rotation, Slerp  # noqa: E402
 
-import singval as sv
-from singval.apps import rotations as rot
-from singval.apps.rotations._base import _chain_operator
-from singval.rotations import geodesic_angle, project_to_rotations
+import singval as sv  # noqa: E402
+from singval.apps import rotations as rot  # noqa: E402
+from singval.apps.rotations._base import _chain_operator  # noqa: E402
+from singval.rotations import geodesic_angle, project_to_rotations  # noqa: E402
 
 ROWS: list[dict] = []
 
@@ -364,7 +364,8 @@ def bench_explore(shape, n: int) -> list[str]:
              "of the geodesic arc between its corners (0 = on the geodesic); 'to SLERP(u)' = angle to SLERP at "
              "the entry's own parameter u = c/(cols−1) (ours: the n_links discretisation moves the point along "
              "the geodesic, O(1/n²))."), "",
-             "| corners | border | ours to curve (°) | ours to SLERP(u) (°) | Alexa to curve (°) | Alexa to SLERP(u) (°) |",
+             "| corners | border | ours to curve (°) | ours to SLERP(u) (°) | Alexa to curve (°) "
+             "| Alexa to SLERP(u) (°) |",
              "|---|---|---|---|---|---|"]
     for label, corners in (("A", C), ("B", Cg)):
         res = rot.explore(corners, shape, n_links=n, return_result=True)
@@ -390,7 +391,8 @@ def bench_explore(shape, n: int) -> list[str]:
     t0 = time.perf_counter()
     grid, solves = reused_grid(C, rot.bilinear_weights(shape), n)
     t_reuse = time.perf_counter() - t0
-    tot = lambda r: sum(s.total_iterations for s in r.solutions)
+    def tot(r):
+        return sum(s.total_iterations for s in r.solutions)
     for name, t, sol, g in (("paper init per cell (`warm_start=False`)", t_paper, tot(paper), paper.ours),
                             ("warm start from the neighbour (`explore` default)", t_warm, tot(warm), warm.ours),
                             ("one compiled DPP problem, weights + anchors as Parameters (hand loop)", t_reuse, solves,
@@ -428,7 +430,8 @@ def main() -> None:
     import clarabel
     import scs
     head = ("# Rotations benchmark (paper §6.3)\n\n"
-            "Command: `python benchmarks/bench_rotations.py" + ("" if len(sys.argv) == 1 else " " + " ".join(sys.argv[1:]))
+            "Command: `python benchmarks/bench_rotations.py"
+            + ("" if len(sys.argv) == 1 else " " + " ".join(sys.argv[1:]))
             + "`\n\n"
             f"Machine: {platform.machine()}, {platform.system()}, Python {platform.python_version()}, "
             f"cvxpy {cp.__version__}, clarabel {clarabel.__version__}, scs {scs.__version__}; total {total:.0f} s.\n\n")

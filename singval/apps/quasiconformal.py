@@ -112,7 +112,8 @@ def extremal_quasiconformal(
     fmap = SimplicialMap(V, T, U0=U0)
     log.fmap = fmap
     if not energy_budget > 1:
-        raise BoundError(f"eqc: energy_budget must be > 1 (a multiple of the least Dirichlet energy); got {energy_budget}.")
+        raise BoundError("eqc: energy_budget must be > 1 (a multiple of the least Dirichlet energy); "
+                         f"got {energy_budget}.")
     U_h = harmonic_like_solve(fmap.dirichlet_hessian, idx, tgt, n, d, fallback=V)
     e_min = float(U_h.ravel() @ (fmap.dirichlet_hessian @ U_h.ravel()))
     budget = energy_budget * e_min

@@ -379,7 +379,7 @@ def write_explore_outputs(res, cfg: RotationExploreConfig, inputs, folder: Path)
     corner_cells = {(0, 0), (0, cols - 1), (rows_ - 1, 0), (rows_ - 1, cols - 1)}
     cells = [(r, c) for r in range(rows_) for c in range(cols) if (r, c) not in corner_cells]
     pairs = []
-    for (r, c), s in zip(cells, res.solutions):
+    for (r, c), s in zip(cells, res.solutions, strict=False):
         pairs += _flat_results(s.results, f"cell {r},{c} ")
     main = [(s, r) for s, r in pairs if s.endswith("main")]
     raw = _raw_sigma(r for _, r in main)

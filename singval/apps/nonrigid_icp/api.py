@@ -414,10 +414,9 @@ def register_surfaces(
                      objective=out.objective, solver=out.solver, solver_version=out.solver_version,
                      iterations=out.solves, extra=extra, per_element={"isometric_distortion": dist.per_element},
                      total_time=time.perf_counter() - t_start)
-    if out.surfaces is not None:  # surface-only method: its own surface, not B @ U
-        seq = [denorm(P) for P in out.surfaces]
-    else:
-        seq = [emb.apply(denorm(Um)) for Um in out.maps]
+    # a surface-only method: its own surface, not B @ U
+    seq = ([denorm(P) for P in out.surfaces] if out.surfaces is not None
+           else [emb.apply(denorm(Um)) for Um in out.maps])
     res = IcpResult(method=method, source=(S.V, S.F), target=(T.V, T.F), deformed=seq[-1], map=mres,
                     distortion=dist, history=out.history, sequence=seq, map_sequence=[denorm(Um) for Um in out.maps],
                     rigid=X, embedding=emb, k_max=float(k_max), params=params,

@@ -273,7 +273,8 @@ def parameterize(
     A0 = fmap0.differentials()
     f_init = float(np.sum(fmap0.volumes * np.sum(A0 * A0, axis=(1, 2))))
     if not cert0.ok:
-        log.warning("%s: f_init violates the bound (worst %.3g, %d flips)", prep.name, cert0.worst_violation, cert0.flips)
+        log.warning("%s: f_init violates the bound (worst %.3g, %d flips)", prep.name, cert0.worst_violation,
+                    cert0.flips)
 
     # ---- f_our: Dirichlet energy from f_init
     fmap = SimplicialMap(V, T, U0=U_init)

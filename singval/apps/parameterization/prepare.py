@@ -232,7 +232,8 @@ def prepare(source: str | Any, *, edge_length_fac: float = PARAM.edge_length_fac
         "n_vertices": len(V), "n_tets": len(T), "n_boundary_vertices": int(bv.size),
         "sphere": sph, "boundary_layout": cb.stats, "tet_attempts": attempts,
         "harmonic": {"flips": int(np.sum(det <= 0)), "energy": float(np.sum(fmap.volumes * np.sum(A * A, axis=(1, 2)))),
-                     "median_distortion": float(np.median(np.minimum(dist, 1e12))), "p99_distortion": float(np.percentile(np.minimum(dist, 1e12), 99))},
+                     "median_distortion": float(np.median(np.minimum(dist, 1e12))),
+                     "p99_distortion": float(np.percentile(np.minimum(dist, 1e12), 99))},
         "prepare_times": times,
     }
     log.info("%s: %d tets (%d after refinement), harmonic map: %d flips, median distortion %.3g",

@@ -226,6 +226,9 @@ def project_sigma_max_epigraph3(Y: np.ndarray, t: np.ndarray, fixed_t: bool) -> 
 
 
 def project_anchored_min3(Y: np.ndarray, s: np.ndarray, R: np.ndarray, fixed_s: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Projection onto ``{λmin(sym(Rᵀ Z)) >= s}`` for (m, 3, 3) stacks (see :func:`.projections.project_anchored_min`)."""
+    """Projection onto ``{λmin(sym(Rᵀ Z)) >= s}`` for (m, 3, 3) stacks.
+
+    See :func:`.projections.project_anchored_min`.
+    """
     fn = _anchored_min_par if len(Y) >= PARALLEL_MIN_ELEMENTS else _anchored_min_ser
     return fn(Y, s, R, fixed_s)
