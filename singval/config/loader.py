@@ -161,37 +161,36 @@ def apply_overrides(data: dict, overrides: Iterable[Override | str], source: str
         ov = parse_override(ov) if isinstance(ov, str) else ov
         cur: Any = out
         for depth, part in enumerate(ov.path):
-            last = depth == len(ov.path) - 1
-            where = ".".join(map(str, ov.path[:depth])) or "the top level"
-            if isinstance(cur, list):
-                if not isinstance(part, int):
-                    raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is a list; index it with a number, "
-                                 f"e.g. {where}.0")
-                if not -len(cur) <= part <= len(cur):
-                    raise _error(f"{source}: --set {_one_line(ov.text)}: index {part} is out of range; {where} has "
-                                 f"{len(cur)} item(s) (use {len(cur)} to append)")
-                if part == len(cur):
-                    cur.append({} if not last else None)
-                if last:
-                    cur[part] = ov.value
-                else:
-                    if cur[part] is None:
-                        cur[part] = {}
-                    cur = cur[part]
-            elif isinstance(cur, dict):
-                if isinstance(part, int):
-                    raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is a mapping, not a list; "
-                                 f"{part} is not one of its keys")
-                if last:
-                    cur[part] = ov.value
-                else:
-                    if cur.get(part) is None:
-                        cur[part] = {}
-                    cur = cur[part]
-            else:
-                raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is the value {cur!r}, which has no "
-                             f"key {part!r}")
+            cur = _override_step(cur, part, depth, ov, source)
     return out
+
+
+def _override_step(cur: Any, part: str | int, depth: int, ov: Override, source: str) -> Any:
+    """One part of an override's path: set the value at the last part, else return the container below."""
+    last = depth == len(ov.path) - 1
+    where = ".".join(map(str, ov.path[:depth])) or "the top level"
+    if isinstance(cur, list):
+        if not isinstance(part, int):
+            raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is a list; index it with a number, "
+                         f"e.g. {where}.0")
+        if not -len(cur) <= part <= len(cur):
+            raise _error(f"{source}: --set {_one_line(ov.text)}: index {part} is out of range; {where} has "
+                         f"{len(cur)} item(s) (use {len(cur)} to append)")
+        if part == len(cur):
+            cur.append({} if not last else None)
+    elif isinstance(cur, dict):
+        if isinstance(part, int):
+            raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is a mapping, not a list; "
+                         f"{part} is not one of its keys")
+    else:
+        raise _error(f"{source}: --set {_one_line(ov.text)}: {where} is the value {cur!r}, which has no "
+                     f"key {part!r}")
+    if last:
+        cur[part] = ov.value
+        return None
+    if (cur[part] if isinstance(cur, list) else cur.get(part)) is None:
+        cur[part] = {}
+    return cur[part]
 
 
 # ---------------------------------------------------------------------------------------- validation

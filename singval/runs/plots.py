@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,24 +67,8 @@ def plot_convergence(rows: Sequence[dict], path: str | os.PathLike, *, title: st
     finite = obj[np.isfinite(obj)]
     if finite.size and np.all(finite > 0):
         ax.set_yscale("log")
-    # phase spans
-    start = 0
-    for i in range(1, len(rows) + 1):
-        if i == len(rows) or phases[i] != phases[start]:
-            ph = phases[start]
-            colour = _PHASE_COLOURS.get(ph, "#17becf")
-            sel = slice(start, i)
-            ax.plot(x[sel], obj[sel], "o-", ms=3, lw=1.2, color=colour, label=f"objective ({ph})")
-            if start > 0:
-                ax.axvline(start - 0.5, color="grey", lw=0.8, ls=":")
-            ax.text((start + i - 1) / 2, 1.01, ph, transform=ax.get_xaxis_transform(), ha="center",
-                    va="bottom", fontsize=8, color=colour)
-            start = i
-    failed = np.array([str(r.get("status", "optimal")) not in ("optimal", "optimal_inaccurate") for r in rows], bool)
-    if failed.any():
-        ax.plot(x[failed], np.full(failed.sum(), 0.04), "x", ms=8, mew=2, color="#d62728",
-                transform=ax.get_xaxis_transform(), label="solve not optimal (" + ", ".join(
-                    sorted({str(r.get("status")) for r, f in zip(rows, failed, strict=False) if f})) + ")")
+    _plot_phase_spans(ax, x, obj, phases)
+    _mark_failed_solves(ax, x, rows)
     if len(rows):
         from matplotlib.ticker import MaxNLocator
 
@@ -115,6 +100,31 @@ def plot_convergence(rows: Sequence[dict], path: str | os.PathLike, *, title: st
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return save_png(fig, Path(path))
+
+
+def _plot_phase_spans(ax: Any, x: np.ndarray, obj: np.ndarray, phases: list[str]) -> None:
+    """The objective per run of equal phases, each in its colour, separated and labelled on top."""
+    start = 0
+    for i in range(1, len(phases) + 1):
+        if i == len(phases) or phases[i] != phases[start]:
+            ph = phases[start]
+            colour = _PHASE_COLOURS.get(ph, "#17becf")
+            sel = slice(start, i)
+            ax.plot(x[sel], obj[sel], "o-", ms=3, lw=1.2, color=colour, label=f"objective ({ph})")
+            if start > 0:
+                ax.axvline(start - 0.5, color="grey", lw=0.8, ls=":")
+            ax.text((start + i - 1) / 2, 1.01, ph, transform=ax.get_xaxis_transform(), ha="center",
+                    va="bottom", fontsize=8, color=colour)
+            start = i
+
+
+def _mark_failed_solves(ax: Any, x: np.ndarray, rows: Sequence[dict]) -> None:
+    """A red cross at the foot of every solve that was not optimal, its statuses in the legend."""
+    failed = np.array([str(r.get("status", "optimal")) not in ("optimal", "optimal_inaccurate") for r in rows], bool)
+    if failed.any():
+        ax.plot(x[failed], np.full(failed.sum(), 0.04), "x", ms=8, mew=2, color="#d62728",
+                transform=ax.get_xaxis_transform(), label="solve not optimal (" + ", ".join(
+                    sorted({str(r.get("status")) for r, f in zip(rows, failed, strict=False) if f})) + ")")
 
 
 def plot_distortion_hist(distortion: np.ndarray, path: str | os.PathLike, *, bound: float | None = None,

@@ -156,12 +156,14 @@ def problem_key(resolved: dict) -> str:
 
 def _split_top(text: str, sep: str) -> list[str]:
     """Split on ``sep`` outside brackets/braces and quotes."""
-    parts, depth, quote, cur = [], 0, None, []
+    parts: list[str] = []
+    cur: list[str] = []
+    depth, quote = 0, ""  # quote: the open quote character, "" outside quotes
     for ch in text:
         if quote:
             cur.append(ch)
             if ch == quote:
-                quote = None
+                quote = ""
             continue
         if ch in "\"'":
             quote = ch
@@ -251,6 +253,55 @@ def _folder_name(name: str, sweep: dict, solver: str, preset: str, key: str) -> 
     return "-".join(parts)
 
 
+def _checked_sweeps(sweeps: Sequence[Sweep | str], presets: Sequence[str]) -> list[Sweep]:
+    """The sweeps parsed, none swept twice; every preset known."""
+    parsed = [parse_sweep(s) if isinstance(s, str) else s for s in sweeps]
+    keys = [s.key for s in parsed]
+    dup = {k for k in keys if keys.count(k) > 1}
+    if dup:
+        raise ConfigError(f"--sweep {sorted(dup)[0]}: swept twice; give all its values in one --sweep")
+    for p in presets:
+        if p not in PRESET_NAMES:
+            raise ConfigError(f"unknown tolerance preset {p!r}; use low, default or high")
+    return parsed
+
+
+def _has_sweep_keys(path: Path, sweeps: list[Sweep], overrides: Sequence[str], skip_missing: bool,
+                    warn: list[str] | None) -> bool:
+    """Whether the config has every swept key; if not, fail or (``skip_missing``) note it and say no."""
+    data = config_dict(load_config(path, overrides=list(overrides)))
+    missing = [(s.key, why) for s in sweeps
+               if (why := _has_key(data, parse_override(f"{s.key}=0").path)) is not None]
+    if not missing:
+        return True
+    k, why = missing[0]
+    msg = f"--sweep {k}: the config {path} has no key {k} ({why})"
+    if not skip_missing:
+        raise ConfigError(msg + "; sweep only configs that have it, or pass --skip-missing to leave such "
+                          "configs out")
+    if warn is not None:
+        warn.append(msg + "; config left out (--skip-missing)")
+    return False
+
+
+def _run_spec(path: Path, ovs: list[str], sweep: dict[str, Any], solver: str | None, preset: str | None) -> RunSpec:
+    """One run: the config with the overrides, then the solver and preset, resolved and keyed."""
+    if solver is not None:
+        ovs.append(f"solver.name={solver.upper()}")
+    if preset is not None:
+        ovs.append(f"solver.tolerance={preset}")
+    cfg = load_config(path, overrides=ovs)
+    resolved = config_dict(cfg)
+    slabel = (cfg.solver.name or AUTO)
+    slabel = slabel.upper() if slabel != AUTO else AUTO
+    pname = cfg.solver.tolerance
+    key = run_key(resolved, slabel, pname)
+    name = cfg.name or cfg.app
+    return RunSpec(key=key, problem=problem_key(resolved), config=str(path.resolve()), name=name,
+                   app=cfg.app, overrides=tuple(ovs), sweep=sweep, solver=slabel, preset=pname,
+                   folder=_folder_name(name, sweep, slabel, pname, key), resolved=resolved)
+
+
 def plan_batch(
     configs: Sequence[str | Path],
     *,
@@ -292,57 +343,26 @@ def plan_batch(
         A config or override that does not validate, a sweep key the config lacks (naming both),
         an unknown preset, a key swept twice.
     """
-    sweeps = [parse_sweep(s) if isinstance(s, str) else s for s in sweeps]
-    keys = [s.key for s in sweeps]
-    dup = {k for k in keys if keys.count(k) > 1}
-    if dup:
-        raise ConfigError(f"--sweep {sorted(dup)[0]}: swept twice; give all its values in one --sweep")
-    for p in presets:
-        if p not in PRESET_NAMES:
-            raise ConfigError(f"unknown tolerance preset {p!r}; use low, default or high")
+    parsed = _checked_sweeps(sweeps, presets)
     if not configs:
         raise ConfigError("no config given")
     out: list[RunSpec] = []
     seen: set[str] = set()
-    for path in configs:
-        path = Path(path)
-        base = load_config(path, overrides=list(overrides))
-        data = config_dict(base)
-        missing = [(s.key, why) for s in sweeps
-                   if (why := _has_key(data, parse_override(f"{s.key}=0").path)) is not None]
-        if missing:
-            k, why = missing[0]
-            msg = f"--sweep {k}: the config {path} has no key {k} ({why})"
-            if not skip_missing:
-                raise ConfigError(msg + "; sweep only configs that have it, or pass --skip-missing to leave such "
-                                  "configs out")
-            if warn is not None:
-                warn.append(msg + "; config left out (--skip-missing)")
+    solver_list: list[str | None] = list(solvers) or [None]
+    preset_list: list[str | None] = list(presets) or [None]
+    for path in map(Path, configs):
+        if not _has_sweep_keys(path, parsed, overrides, skip_missing, warn):
             continue
-        combos = list(itertools.product(*[s.values for s in sweeps])) if sweeps else [()]
+        combos = list(itertools.product(*[s.values for s in parsed])) if parsed else [()]
         for values in combos:
-            sweep = {s.key: v for s, v in zip(sweeps, values, strict=False)}
-            sweep_ov = [s.override(v) for s, v in zip(sweeps, values, strict=False)]
-            for solver in (solvers or [None]):
-                for preset in (presets or [None]):
-                    ovs = list(overrides) + sweep_ov
-                    if solver is not None:
-                        ovs.append(f"solver.name={solver.upper()}")
-                    if preset is not None:
-                        ovs.append(f"solver.tolerance={preset}")
-                    cfg = load_config(path, overrides=ovs)
-                    resolved = config_dict(cfg)
-                    slabel = (cfg.solver.name or AUTO)
-                    slabel = slabel.upper() if slabel != AUTO else AUTO
-                    pname = cfg.solver.tolerance
-                    key = run_key(resolved, slabel, pname)
-                    if key in seen:
-                        continue
-                    seen.add(key)
-                    name = cfg.name or cfg.app
-                    out.append(RunSpec(key=key, problem=problem_key(resolved), config=str(path.resolve()), name=name,
-                                       app=cfg.app, overrides=tuple(ovs), sweep=sweep, solver=slabel, preset=pname,
-                                       folder=_folder_name(name, sweep, slabel, pname, key), resolved=resolved))
+            sweep = {s.key: v for s, v in zip(parsed, values, strict=False)}
+            sweep_ov = [s.override(v) for s, v in zip(parsed, values, strict=False)]
+            for solver in solver_list:
+                for preset in preset_list:
+                    spec = _run_spec(path, list(overrides) + sweep_ov, sweep, solver, preset)
+                    if spec.key not in seen:
+                        seen.add(spec.key)
+                        out.append(spec)
     return out
 
 

@@ -151,6 +151,38 @@ def plot_performance_profile(by_problem: dict, solvers: Sequence[str], path: Pat
     return path
 
 
+def _violins(ax: Any, data: list[list[float]], labels: list[str], solvers: Sequence[str],
+             col: dict[str, Any]) -> None:
+    """One violin per solver with data, in its colour; log scale when the values span over a decade."""
+    pos = [solvers.index(s) + 1 for s in labels]
+    parts = ax.violinplot(data, positions=pos, showmedians=True, showextrema=True)
+    for body, s in zip(parts["bodies"], labels, strict=False):
+        body.set_facecolor(col[s])
+        body.set_alpha(0.5)
+    for k in ("cmedians", "cmins", "cmaxes", "cbars"):
+        if k in parts:
+            parts[k].set_color("#333333")
+    lo, hi = min(min(d) for d in data), max(max(d) for d in data)
+    if hi > 10 * max(lo, 1e-12):
+        ax.set_yscale("log")
+
+
+def _scatter_max_distortion(ax: Any, rows: Sequence[dict], solvers: Sequence[str], with_preset: bool,
+                            any_bound: bool, col: dict[str, Any]) -> None:
+    """Each run's max distortion (over its bound when there are bounds), jittered; hollow when not solved."""
+    rng = np.random.default_rng(0)  # fixed jitter: the same picture every time
+    for i, s in enumerate(solvers):
+        mine = [r for r in rows if solver_label(r, with_preset) == s and r.get("max_distortion") is not None]
+        if not mine:
+            continue
+        y = np.asarray([float(r["max_distortion"]) / float(r["distortion_bound"])
+                        if any_bound and r.get("distortion_bound") else float(r["max_distortion"]) for r in mine])
+        x = i + 1 + rng.uniform(-0.15, 0.15, len(y))
+        ok = np.array([r.get("status") == SOLVED for r in mine])
+        ax.scatter(x[ok], y[ok], color=col[s], s=24, alpha=0.8)
+        ax.scatter(x[~ok], y[~ok], facecolors="none", edgecolors=[col[s]], s=30)
+
+
 def plot_distortion(rows: Sequence[dict], solvers: Sequence[str], with_preset: bool, path: Path) -> Path:
     """Left: per-element distortion σmax/σmin of the solved runs per solver (each run's 0..100
     percentiles, pooled). Right: max distortion of each run, divided by its bound when it has one."""
@@ -172,17 +204,7 @@ def plot_distortion(rows: Sequence[dict], solvers: Sequence[str], with_preset: b
             data.append(vals)
             labels.append(s)
     if data:
-        pos = [solvers.index(s) + 1 for s in labels]
-        parts = ax1.violinplot(data, positions=pos, showmedians=True, showextrema=True)
-        for body, s in zip(parts["bodies"], labels, strict=False):
-            body.set_facecolor(col[s])
-            body.set_alpha(0.5)
-        for k in ("cmedians", "cmins", "cmaxes", "cbars"):
-            if k in parts:
-                parts[k].set_color("#333333")
-        lo, hi = min(min(d) for d in data), max(max(d) for d in data)
-        if hi > 10 * max(lo, 1e-12):
-            ax1.set_yscale("log")
+        _violins(ax1, data, labels, solvers, col)
     else:
         ax1.text(0.5, 0.5, "no per-element distortion recorded", ha="center", va="center", transform=ax1.transAxes)
     ax1.set_xticks(range(1, len(solvers) + 1), list(solvers), rotation=20, fontsize=8)
@@ -192,18 +214,7 @@ def plot_distortion(rows: Sequence[dict], solvers: Sequence[str], with_preset: b
     ax1.set_ylabel("element distortion σmax/σmin" + (" / bound" if any_bound else ""))
     ax1.set_title("Per-element distortion (solved runs, 0–100th percentiles)", fontsize=10)
     ax1.grid(True, axis="y", alpha=0.3)
-    rng = np.random.default_rng(0)  # fixed jitter: the same picture every time
-    for i, s in enumerate(solvers):
-        mine = [r for r in rows if solver_label(r, with_preset) == s and r.get("max_distortion") is not None]
-        if not mine:
-            continue
-        y = [float(r["max_distortion"]) / float(r["distortion_bound"]) if any_bound and r.get("distortion_bound")
-             else float(r["max_distortion"]) for r in mine]
-        x = i + 1 + rng.uniform(-0.15, 0.15, len(y))
-        ok = np.array([r.get("status") == SOLVED for r in mine])
-        y = np.asarray(y)
-        ax2.scatter(x[ok], y[ok], color=col[s], s=24, alpha=0.8)
-        ax2.scatter(x[~ok], y[~ok], facecolors="none", edgecolors=[col[s]], s=30)
+    _scatter_max_distortion(ax2, rows, solvers, with_preset, any_bound, col)
     ax2.set_xticks(range(1, len(solvers) + 1), list(solvers), rotation=20, fontsize=8)
     ax2.set_xlim(0.4, len(solvers) + 0.6)
     if any_bound:

@@ -163,72 +163,89 @@ class ResultStore:
         return StoreError(f"{self.path}: {why}")
 
     def _open(self) -> None:
-        p = Path(self.path)
-        if self.path != ":memory:":
-            if p.is_dir():
-                raise StoreError(f"{self.path}: is a folder; --db needs a file name, e.g. {p / 'results.sqlite'}")
-            if self.readonly and not p.is_file():
-                raise StoreError(f"{self.path}: no such results database; run `singval batch ... --db {self.path}` "
-                                 "first")
-            if p.exists() and not os.access(p, os.R_OK):
-                raise StoreError(f"{self.path}: cannot be read (permission denied); check its permissions")
-            if not self.readonly:
-                if not p.parent.exists():
-                    p.parent.mkdir(parents=True, exist_ok=True)
-                if p.exists() and not os.access(p, os.W_OK):
-                    raise StoreError(f"{self.path}: is read-only (permission denied); check its permissions or "
-                                     "give another --db")
+        self._check_path()
+        conn = None
         try:
-            if self.readonly:
-                uri = f"file:{Path(self.path).resolve()}?mode=ro"
-                conn = sqlite3.connect(uri, uri=True, timeout=self.timeout, isolation_level=None)
-            else:
-                conn = sqlite3.connect(self.path, timeout=self.timeout, isolation_level=None)
-            conn.row_factory = sqlite3.Row
-            conn.execute(f"PRAGMA busy_timeout = {int(self.timeout * 1000)}")
-            if not self.readonly:
-                mode = conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
-                if self.path != ":memory:" and str(mode).lower() != "wal":
-                    raise StoreError(f"{self.path}: cannot switch the database to WAL mode (got {mode!r}); "
-                                     "put it on a local file system")
-                conn.execute("PRAGMA synchronous = NORMAL")
-                conn.execute("BEGIN IMMEDIATE")
-                try:
-                    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-                    if tables and "meta" not in tables:
-                        raise StoreError(f"{self.path}: is an SQLite file but not a singval results database "
-                                         f"(tables {', '.join(sorted(tables))}); give another --db")
-                    row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() \
-                        if "meta" in tables else None
-                    version = self._version(row)
-                    if version is not None and version > SCHEMA_VERSION:
-                        self._check_version(version)  # before anything is written: a newer file stays as it is
-                    for stmt in _SCHEMA:
-                        conn.execute(stmt)
-                    if row is None:
-                        conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
-                        conn.execute("INSERT OR IGNORE INTO meta VALUES ('created', ?)", (_now(),))
-                        version = SCHEMA_VERSION
-                    conn.execute("COMMIT")
-                except BaseException:
-                    conn.execute("ROLLBACK")
-                    raise
-            else:
-                tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
-                row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() \
-                    if "meta" in tables else None
-                version = self._version(row)
+            conn = self._connect()
+            version = self._read_version(conn) if self.readonly else self._create_or_read_schema(conn)
             if version is None:
                 raise StoreError(f"{self.path}: is an SQLite file but not a singval results database (no schema "
                                  "version); give another --db")
             self._check_version(version)
         except sqlite3.Error as exc:
-            self._close_quietly(locals().get("conn"))
+            self._close_quietly(conn)
             raise self._explain(exc) from None
         except BaseException:
-            self._close_quietly(locals().get("conn"))
+            self._close_quietly(conn)
             raise
         self._conn = conn
+
+    def _check_path(self) -> None:
+        """A clear StoreError for a path that cannot be the database (a folder, missing, unreadable, read-only)."""
+        p = Path(self.path)
+        if self.path == ":memory:":
+            return
+        if p.is_dir():
+            raise StoreError(f"{self.path}: is a folder; --db needs a file name, e.g. {p / 'results.sqlite'}")
+        if self.readonly and not p.is_file():
+            raise StoreError(f"{self.path}: no such results database; run `singval batch ... --db {self.path}` "
+                             "first")
+        if p.exists() and not os.access(p, os.R_OK):
+            raise StoreError(f"{self.path}: cannot be read (permission denied); check its permissions")
+        if not self.readonly:
+            if not p.parent.exists():
+                p.parent.mkdir(parents=True, exist_ok=True)
+            if p.exists() and not os.access(p, os.W_OK):
+                raise StoreError(f"{self.path}: is read-only (permission denied); check its permissions or "
+                                 "give another --db")
+
+    def _connect(self) -> sqlite3.Connection:
+        """The connection (read-only through a URI), rows by name, the busy timeout set."""
+        if self.readonly:
+            uri = f"file:{Path(self.path).resolve()}?mode=ro"
+            conn = sqlite3.connect(uri, uri=True, timeout=self.timeout, isolation_level=None)
+        else:
+            conn = sqlite3.connect(self.path, timeout=self.timeout, isolation_level=None)
+        conn.row_factory = sqlite3.Row
+        conn.execute(f"PRAGMA busy_timeout = {int(self.timeout * 1000)}")
+        return conn
+
+    def _read_version(self, conn: sqlite3.Connection) -> int | None:
+        """The schema version stored in the file (None when it has none)."""
+        tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+        row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() \
+            if "meta" in tables else None
+        return self._version(row)
+
+    def _create_or_read_schema(self, conn: sqlite3.Connection) -> int | None:
+        """WAL mode, then in one transaction: refuse a foreign or newer file, create what is missing."""
+        mode = conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
+        if self.path != ":memory:" and str(mode).lower() != "wal":
+            raise StoreError(f"{self.path}: cannot switch the database to WAL mode (got {mode!r}); "
+                             "put it on a local file system")
+        conn.execute("PRAGMA synchronous = NORMAL")
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            if tables and "meta" not in tables:
+                raise StoreError(f"{self.path}: is an SQLite file but not a singval results database "
+                                 f"(tables {', '.join(sorted(tables))}); give another --db")
+            row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() \
+                if "meta" in tables else None
+            version = self._version(row)
+            if version is not None and version > SCHEMA_VERSION:
+                self._check_version(version)  # before anything is written: a newer file stays as it is
+            for stmt in _SCHEMA:
+                conn.execute(stmt)
+            if row is None:
+                conn.execute("INSERT INTO meta VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+                conn.execute("INSERT OR IGNORE INTO meta VALUES ('created', ?)", (_now(),))
+                version = SCHEMA_VERSION
+            conn.execute("COMMIT")
+        except BaseException:
+            conn.execute("ROLLBACK")
+            raise
+        return version
 
     def _version(self, row: Any) -> int | None:
         if row is None:

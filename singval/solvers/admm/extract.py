@@ -99,6 +99,32 @@ def extract(problem: cp.Problem) -> StructuredProblem:
     """
     if not isinstance(problem.objective, cp.Minimize):
         raise _unsupported("maximisation", problem.objective)
+    bound, fixed, budgets = _constraints(problem)
+    xs = {id(q.x): q.x for q in [f for f in fixed]} if fixed else {}
+    out = StructuredProblem(x=None, fixed=fixed, bound=bound, budgets=budgets)  # type: ignore[arg-type]
+    _objective_terms(problem.objective.args[0], 1.0, out, bound.tau if bound is not None else None)
+    xs.update({id(q.x): q.x for _, q in out.terms})
+    xs.update({id(q.x): q.x for q, _ in budgets})
+    if bound is not None:
+        xs[id(bound.fmap.x)] = bound.fmap.x
+    if len(xs) != 1:
+        raise SolverError(f"SINGVAL_ADMM needs exactly one simplicial map's unknowns; found {len(xs)}.",
+                          solver="SINGVAL_ADMM")
+    out.x = next(iter(xs.values()))
+    if bound is None:
+        raise SolverError("SINGVAL_ADMM solves problems with a bi/bsi/bcd/eqc constraint; this one has none "
+                          "(an unconstrained quadratic is one sparse solve: use CLARABEL).", solver="SINGVAL_ADMM")
+    if bound.kind == "eqc" and out.tau_in_objective <= 0:
+        raise _unsupported("eqc without minimising tau", problem.objective)
+    if bound.kind != "eqc" and not out.terms:
+        raise _unsupported("an objective without a quadratic energy", problem.objective)
+    return out
+
+
+def _constraints(
+    problem: cp.Problem,
+) -> tuple[SingularValueBound | None, list[FixedEntries], list[tuple[QuadraticInX, float]]]:
+    """The constraints sorted: the one singular-value bound (if any), the fixed entries, the energy budgets."""
     bound = None
     fixed: list[FixedEntries] = []
     budgets: list[tuple[QuadraticInX, float]] = []
@@ -121,22 +147,4 @@ def extract(problem: cp.Problem) -> StructuredProblem:
             budgets.append((quad, cap))
         else:
             raise _unsupported("the constraint", con)
-    xs = {id(q.x): q.x for q in [f for f in fixed]} if fixed else {}
-    out = StructuredProblem(x=None, fixed=fixed, bound=bound, budgets=budgets)  # type: ignore[arg-type]
-    _objective_terms(problem.objective.args[0], 1.0, out, bound.tau if bound is not None else None)
-    xs.update({id(q.x): q.x for _, q in out.terms})
-    xs.update({id(q.x): q.x for q, _ in budgets})
-    if bound is not None:
-        xs[id(bound.fmap.x)] = bound.fmap.x
-    if len(xs) != 1:
-        raise SolverError(f"SINGVAL_ADMM needs exactly one simplicial map's unknowns; found {len(xs)}.",
-                          solver="SINGVAL_ADMM")
-    out.x = next(iter(xs.values()))
-    if bound is None:
-        raise SolverError("SINGVAL_ADMM solves problems with a bi/bsi/bcd/eqc constraint; this one has none "
-                          "(an unconstrained quadratic is one sparse solve: use CLARABEL).", solver="SINGVAL_ADMM")
-    if bound.kind == "eqc" and out.tau_in_objective <= 0:
-        raise _unsupported("eqc without minimising tau", problem.objective)
-    if bound.kind != "eqc" and not out.terms:
-        raise _unsupported("an objective without a quadratic energy", problem.objective)
-    return out
+    return bound, fixed, budgets

@@ -89,7 +89,7 @@ if AVAILABLE:
         out[1] = i1
         out[2] = i2
 
-    def _sigma_max_body(Y, t, fixed_t):
+    def _sigma_max_body(Y, t, fixed_t):  # noqa: C901 (numba: the per-element loop body stays inline)
         m = Y.shape[0]
         Z = Y.copy()
         tout = t.copy()
@@ -152,7 +152,7 @@ if AVAILABLE:
                         Z[j, a, b] = acc
         return Z, tout
 
-    def _anchored_min_body(Y, s, R, fixed_s):
+    def _anchored_min_body(Y, s, R, fixed_s):  # noqa: C901 (numba: the per-element loop body stays inline)
         m = Y.shape[0]
         Z = Y.copy()
         sout = s.copy()
