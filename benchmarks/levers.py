@@ -259,18 +259,7 @@ def report(rows: list[dict], prep_rows: list[dict], runs: list[tuple[str, float]
                 "is `anchor_mode=\"parameter\"` (DPP), measured below.", "",
                 "| run | iteration | rewrite s | compile s | SCS set-up s | solve s (incl. set-up) | re-anchor s | "
                 "rewrite+compile share of the iteration |", "|---|---|---|---|---|---|---|---|"])
-    shares = []
-    for k, r in by.items():
-        if "iterations" not in r or r["size"] != "2k" or r["solver"] != "SCS":
-            continue
-        for it in r["iterations"]:
-            t = it["rewrite_time"] + it["compile_time"] + it["solve_time"] + it["reanchor_time"]
-            sh = (it["rewrite_time"] + it["compile_time"]) / t
-            shares.append((it["rewrite_time"] + it["compile_time"], t, sh))
-            if k == "baseline":
-                out.append(f"| baseline | {it['index']} | {it['rewrite_time']:.2f} | {it['compile_time']:.2f} | "
-                           f"{it['setup_time'] or 0:.2f} | {it['solve_time']:.2f} | {it['reanchor_time']:.3f} | "
-                           f"{100 * sh:.1f}% |")
+    shares = _iteration_shares(by, out)
     if shares:
         a = np.array(shares)
         out.append(f"| all {len(a)} SCS 2k iterations | mean | – | {a[:, 0].mean():.2f} (rewrite+compile) | – | – "
@@ -291,6 +280,32 @@ def report(rows: list[dict], prep_rows: list[dict], runs: list[tuple[str, float]
     out.extend(["## 5. Clarabel vs SCS crossover (`max_iters=2`, tolerance default)", "",
                 "| tets | solver | wall s | s / iteration | rewrite s | compile s | solve s | solver its | "
                 "final ARAP objective | certified max distortion | peak RSS GiB |", "|---" * 11 + "|"])
+    out.extend(_crossover_rows(by))
+    out.extend(["", concl.get("5", ""), ""])
+    out.extend(["## eqc lever", "", "Skipped: eqc runs are too long for this machine now (brief).", ""])
+    return "\n".join(out)
+
+
+def _iteration_shares(by: dict, out: list[str]) -> list[tuple[float, float, float]]:
+    """(rewrite+compile, iteration, share) of every SCS 2k iteration; the baseline's rows appended to ``out``."""
+    shares = []
+    for k, r in by.items():
+        if "iterations" not in r or r["size"] != "2k" or r["solver"] != "SCS":
+            continue
+        for it in r["iterations"]:
+            t = it["rewrite_time"] + it["compile_time"] + it["solve_time"] + it["reanchor_time"]
+            sh = (it["rewrite_time"] + it["compile_time"]) / t
+            shares.append((it["rewrite_time"] + it["compile_time"], t, sh))
+            if k == "baseline":
+                out.append(f"| baseline | {it['index']} | {it['rewrite_time']:.2f} | {it['compile_time']:.2f} | "
+                           f"{it['setup_time'] or 0:.2f} | {it['solve_time']:.2f} | {it['reanchor_time']:.3f} | "
+                           f"{100 * sh:.1f}% |")
+    return shares
+
+
+def _crossover_rows(by: dict) -> list[str]:
+    """Lever 5's table rows: CLARABEL and SCS per size."""
+    out = []
     for size in SIZES:
         for solver in ("CLARABEL", "SCS"):
             r = by.get(f"x_{size}_{solver}")
@@ -303,9 +318,7 @@ def report(rows: list[dict], prep_rows: list[dict], runs: list[tuple[str, float]
                        f"{r['rewrite']:.2f} | {r['compile']:.2f} | {r['solve']:.1f} | {r['solver_iterations']} | "
                        f"{r['objective']:.6f} | {r['max_distortion']:.6f} {'✓' if r['certified'] else '✗'} | "
                        f"{r['peak_rss_gib']:.2f} |")
-    out.extend(["", concl.get("5", ""), ""])
-    out.extend(["## eqc lever", "", "Skipped: eqc runs are too long for this machine now (brief).", ""])
-    return "\n".join(out)
+    return out
 
 
 args_ns = argparse.Namespace()
@@ -363,6 +376,37 @@ def _versions() -> str:
         return ""
 
 
+def _run_worker(k: str, args: argparse.Namespace, tmp: Path) -> dict:
+    """One variant in a fresh process: its summary row, or a row with the error (killed, failed)."""
+    lever, label, spec = VARIANTS[k]
+    print(f"[levers] {k}: {label} ...", file=sys.stderr, flush=True)
+    limit = min(args.timeout, spec["timeout"] or args.timeout)
+    try:
+        p = subprocess.run([sys.executable, __file__, "--worker", k, str(tmp / f"U0_{spec['size']}.npy"),
+                            "--budget", str(args.budget)], capture_output=True, text=True, timeout=limit)
+    except subprocess.TimeoutExpired as exc:
+        raw = exc.output or b""
+        raw = raw.decode(errors="replace") if isinstance(raw, bytes) else raw
+        done = [ln for ln in raw.splitlines() if ln.startswith("ITER ")]
+        its = [json.loads(ln[5:]) for ln in done]
+        row = dict(key=k, lever=lever, label=label, size=spec["size"], solver=spec["solver"],
+                   error=f"killed at {limit:.0f} s after {len(its)} outer iteration(s)"
+                         + (" (" + ", ".join(f"{d['solver_iterations']} SCS its/{d['solve_time']:.0f} s"
+                                             for d in its) + ")" if its else ""))
+        print("    " + row["error"], file=sys.stderr)
+        return row
+    if p.returncode != 0:
+        err = (p.stderr.strip().splitlines() or ["?"])[-1][:160]
+        print("    " + err, file=sys.stderr)
+        return dict(key=k, lever=lever, label=label, size=spec["size"], solver=spec["solver"],
+                    error=f"failed: {err}")
+    r = json.loads(p.stdout.strip().splitlines()[-1])
+    print(f"    wall {r['wall']:.1f} s, {r['solver_iterations']} solver its, obj {r['objective']:.6f}, "
+          f"max dist {r['max_distortion']:.6f} {'ok' if r['certified'] else 'NOT certified'}",
+          file=sys.stderr, flush=True)
+    return r
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", help="comma-separated variant keys (default: all)")
@@ -402,34 +446,7 @@ def main() -> None:
                                capture_output=True, text=True, check=True)
             prep_rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
         for k in keys:
-            lever, label, spec = VARIANTS[k]
-            print(f"[levers] {k}: {label} ...", file=sys.stderr, flush=True)
-            limit = min(args.timeout, spec["timeout"] or args.timeout)
-            try:
-                p = subprocess.run([sys.executable, __file__, "--worker", k, str(tmp / f"U0_{spec['size']}.npy"),
-                                    "--budget", str(args.budget)], capture_output=True, text=True, timeout=limit)
-            except subprocess.TimeoutExpired as exc:
-                raw = exc.output or b""
-                raw = raw.decode(errors="replace") if isinstance(raw, bytes) else raw
-                done = [ln for ln in raw.splitlines() if ln.startswith("ITER ")]
-                its = [json.loads(ln[5:]) for ln in done]
-                rows.append(dict(key=k, lever=lever, label=label, size=spec["size"], solver=spec["solver"],
-                                 error=f"killed at {limit:.0f} s after {len(its)} outer iteration(s)"
-                                       + (" (" + ", ".join(f"{d['solver_iterations']} SCS its/{d['solve_time']:.0f} s"
-                                                           for d in its) + ")" if its else "")))
-                print("    " + rows[-1]["error"], file=sys.stderr)
-                continue
-            if p.returncode != 0:
-                err = (p.stderr.strip().splitlines() or ["?"])[-1][:160]
-                rows.append(dict(key=k, lever=lever, label=label, size=spec["size"], solver=spec["solver"],
-                                 error=f"failed: {err}"))
-                print("    " + err, file=sys.stderr)
-                continue
-            rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
-            r = rows[-1]
-            print(f"    wall {r['wall']:.1f} s, {r['solver_iterations']} solver its, obj {r['objective']:.6f}, "
-                  f"max dist {r['max_distortion']:.6f} {'ok' if r['certified'] else 'NOT certified'}",
-                  file=sys.stderr, flush=True)
+            rows.append(_run_worker(k, args, tmp))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     total = time.perf_counter() - t_all

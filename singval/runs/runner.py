@@ -195,25 +195,10 @@ def run_config(
     overrides = list(overrides)
     if solver is not None:
         overrides.append(f"solver.name={solver}")
-    if isinstance(config, RunConfigBase):
-        if overrides:
-            import yaml
-
-            from singval.config import parse_config
-
-            try:
-                config = parse_config(yaml.safe_dump(config_dict(config)), source=f"<{config.name or config.app}>",
-                                      overrides=overrides)
-            except ConfigError as exc:
-                return _invalid(str(exc), config.name)
-        cfg, source, lines = config, f"<{config.name or config.app}>", {}
-    else:
-        source = str(config)
-        try:
-            cfg = load_config(config, overrides=overrides)
-        except ConfigError as exc:
-            return _invalid(str(exc))
-        lines = key_lines(config)
+    loaded = _load(config, overrides)
+    if isinstance(loaded, RunOutcome):
+        return loaded
+    cfg, source, lines = loaded
     name = cfg.name or cfg.app
     try:
         runner = get_runner(cfg.app)
@@ -235,26 +220,9 @@ def run_config(
         reporter.say(f"singval run {name} ({cfg.app}) -> {out_dir}")
         if overrides:
             reporter.say("overrides: " + ", ".join(overrides))
-        error: str | None = None
-        extra_err: dict[str, Any] = {}  # set by the except branches below, read when there is no result
-        result = None
         t0 = time.perf_counter()
         with reporter.capture_warnings():
-            try:
-                result = runner.run(cfg, inputs, reporter)
-                if result is None:
-                    raise RuntimeError(f"the {cfg.app} runner returned no result and raised nothing (a singval bug)")
-                status = None
-            except InfeasibleError as exc:
-                status, error = INFEASIBLE, str(exc)
-                extra_err = {"phase1_slack": exc.slack}
-            except SolverError as exc:
-                status, error = SOLVER_ERROR, str(exc)
-                extra_err = {"solver": exc.solver, "solver_status": exc.status}
-            except ConfigError as exc:
-                raise _BadInput(str(exc)) from None
-            except SingvalError as exc:
-                raise _BadInput(f"{source}: {type(exc).__name__}: {exc}") from None
+            result, status, error, extra_err = _run_app(runner, cfg, inputs, reporter, source)
         wall = time.perf_counter() - t0
         base: dict[str, Any] = {
             "name": name,
@@ -266,17 +234,8 @@ def run_config(
             "versions": _versions(),
             "host": {"machine": platform.machine(), "system": platform.system(), "node": platform.node()},
         }
-        if result is not None:
-            fields = runner.write(result, cfg, inputs, stage.path)
-            status = fields.pop("status")
-            message = _success_message(status, fields)
-        else:
-            assert status is not None  # set by the except branch that caught the failure
-            fields = write_failure_outputs(reporter.rows, cfg, stage.path, status)
-            fields["error"] = {"type": status, "message": error, **extra_err}
-            fields["solver"] = _solver_info(cfg.solver.name or extra_err.get("solver"))
-            message = f"{status}: {error}"
-        assert status is not None
+        fields, status, message = _outputs(runner, result, (status, error, extra_err), cfg, inputs, stage.path,
+                                           reporter.rows)
         record = {**base, "status": status, "exit_code": EXIT_CODES[status], "message": message, **fields}
         record["totals"] = {**record.get("totals", {}), "wall_time": wall}
         record["warnings"] = list(reporter.warnings)
@@ -308,6 +267,64 @@ def run_config(
 
 class _BadInput(Exception):
     """Bad input found while the app ran (before any result): nothing is written."""
+
+
+def _load(config: str | Path | RunConfigBase,
+          overrides: list[str]) -> tuple[RunConfigBase, str, dict[Any, int]] | RunOutcome:
+    """The validated config with the overrides, its source name and key lines; or the invalid outcome."""
+    if isinstance(config, RunConfigBase):
+        if overrides:
+            import yaml
+
+            from singval.config import parse_config
+
+            try:
+                config = parse_config(yaml.safe_dump(config_dict(config)), source=f"<{config.name or config.app}>",
+                                      overrides=overrides)
+            except ConfigError as exc:
+                return _invalid(str(exc), config.name)
+        return config, f"<{config.name or config.app}>", {}
+    try:
+        cfg = load_config(config, overrides=overrides)
+    except ConfigError as exc:
+        return _invalid(str(exc))
+    return cfg, str(config), key_lines(config)
+
+
+def _outputs(runner: Any, result: Any, failure: tuple[RunStatus | None, str | None, dict[str, Any]],
+             cfg: RunConfigBase, inputs: Any, folder: Path,
+             rows: list[dict[str, Any]]) -> tuple[dict[str, Any], Any, str]:
+    """The app's outputs written into ``folder`` (or the failure's, ``failure`` from :func:`_run_app`): the
+    record's fields, the status, the message."""
+    if result is not None:
+        fields = runner.write(result, cfg, inputs, folder)
+        status = fields.pop("status")
+        return fields, status, _success_message(status, fields)
+    status, error, extra_err = failure
+    assert status is not None  # set by the except branch that caught the failure
+    fields = write_failure_outputs(rows, cfg, folder, status)
+    fields["error"] = {"type": status, "message": error, **extra_err}
+    fields["solver"] = _solver_info(cfg.solver.name or extra_err.get("solver"))
+    return fields, status, f"{status}: {error}"
+
+
+def _run_app(runner: Any, cfg: RunConfigBase, inputs: Any, reporter: Reporter,
+             source: str) -> tuple[Any, RunStatus | None, str | None, dict[str, Any]]:
+    """The app's run: ``(result, None, None, {})``, or ``(None, status, message, error fields)`` when the
+    solve failed (infeasible, solver error); bad input found by the app raises :class:`_BadInput`."""
+    try:
+        result = runner.run(cfg, inputs, reporter)
+    except InfeasibleError as exc:
+        return None, INFEASIBLE, str(exc), {"phase1_slack": exc.slack}
+    except SolverError as exc:
+        return None, SOLVER_ERROR, str(exc), {"solver": exc.solver, "solver_status": exc.status}
+    except ConfigError as exc:
+        raise _BadInput(str(exc)) from None
+    except SingvalError as exc:
+        raise _BadInput(f"{source}: {type(exc).__name__}: {exc}") from None
+    if result is None:
+        raise RuntimeError(f"the {cfg.app} runner returned no result and raised nothing (a singval bug)")
+    return result, None, None, {}
 
 
 def _success_message(status: str, fields: dict) -> str:
