@@ -29,7 +29,7 @@ def main(seed: int = 0, m: int = 8, low: float = 0.5, high: float = 1.5) -> int:
         for a in sv.problem_anchors(prob):
             a.value = np.broadcast_to(np.eye(3), a.shape).copy()  # same start for both solvers
         res = sv.solve(prob, solver=solver)
-        cert = sv.certify(X.value, sigma_max=high, sigma_min=low, orientation=True, rtol=1e-4)
+        cert = sv.certify(np.asarray(X.value), sigma_max=high, sigma_min=low, orientation=True, rtol=1e-4)
         failed |= not cert.ok
         table.add_row(solver, res.status, str(res.n_iterations), f"{res.objective:.6f}",
                       f"{cert.sigma_min.min():.6f} … {cert.sigma_min.max():.6f}",

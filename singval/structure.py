@@ -74,7 +74,7 @@ class SingularValueBound:
 
     def k_value(self) -> float:
         """Current value of ``k``."""
-        return float(self.k.value if isinstance(self.k, cp.Expression) else self.k)
+        return float(np.asarray(self.k.value if isinstance(self.k, cp.Expression) else self.k))
 
 
 def tag(obj, info):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,7 +32,7 @@ class Handle:
 
 
 def select_vertices(V: ArrayLike, *, indices: ArrayLike | None = None,
-                    box: tuple[ArrayLike, ArrayLike] | None = None, name: str = "handle") -> NDArray[np.int64]:
+                    box: tuple[Any, Any] | None = None, name: str = "handle") -> NDArray[np.int64]:
     """Vertex indices given directly or by an axis-aligned box ``[lo, hi]`` (inclusive) in rest coordinates.
 
     Parameters
@@ -61,15 +62,19 @@ def select_vertices(V: ArrayLike, *, indices: ArrayLike | None = None,
         if bad.size:
             raise MeshError(f"{name}: vertex index {int(bad[0])} is out of range 0..{n - 1} ({bad.size} bad).")
     else:
-        lo = np.array([-np.inf if v is None else v for v in np.broadcast_to(np.asarray(box[0], dtype=object), (d,))],
-                      dtype=float)
-        hi = np.array([np.inf if v is None else v for v in np.broadcast_to(np.asarray(box[1], dtype=object), (d,))],
-                      dtype=float)
+        assert box is not None  # exactly one of indices and box (checked above)
+        lo, hi = _box_corner(box[0], d, -np.inf), _box_corner(box[1], d, np.inf)
         idx = np.flatnonzero(np.all((lo - 1e-9 <= V) & (hi + 1e-9 >= V), axis=1))
     if idx.size == 0:
         raise MeshError(f"{name}: the selection contains no vertex (box {box}); widen it or check the mesh's extent "
                         f"{V.min(0).tolist()} .. {V.max(0).tolist()}.")
     return idx
+
+
+def _box_corner(corner: Any, d: int, open_value: float) -> NDArray[np.float64]:
+    """A box corner broadcast to ``d`` coordinates, ``None`` entries open (``open_value``)."""
+    return np.array([open_value if v is None else v for v in np.broadcast_to(np.asarray(corner, dtype=object), (d,))],
+                    dtype=np.float64)
 
 
 def rotation_matrix(d: int, spec: Sequence[tuple[str | ArrayLike, float]] | ArrayLike | None) -> NDArray[np.float64]:
@@ -95,7 +100,7 @@ def rotation_matrix(d: int, spec: Sequence[tuple[str | ArrayLike, float]] | Arra
             raise ShapeError("A handle's rotation matrix must be a rotation (orthogonal, det +1).")
         return M
     R = np.eye(d)
-    for axis, deg in spec:
+    for axis, deg in cast(Sequence[tuple[Any, float]], spec):
         t = np.radians(float(deg))
         if d == 2:
             step = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])

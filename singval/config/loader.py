@@ -188,7 +188,7 @@ def _override_step(cur: Any, part: str | int, depth: int, ov: Override, source: 
     if last:
         cur[part] = ov.value
         return None
-    if (cur[part] if isinstance(cur, list) else cur.get(part)) is None:
+    if (cur[part] if isinstance(cur, list) and isinstance(part, int) else cur.get(part)) is None:
         cur[part] = {}
     return cur[part]
 

@@ -59,7 +59,7 @@ def arap(fmap: SimplicialMap, anchor: Anchor | None = None) -> cp.Expression:
     linear = cp.multiply(w, cp.reshape(R, (R.size,), order="C")) @ (fmap.D @ fmap.x)
     const = fmap.d * float(fmap.volumes.sum())
     expr = _quad(fmap.x, fmap.dirichlet_hessian) - 2 * linear + const
-    info = QuadraticInX(fmap.x, fmap.dirichlet_hessian, g=lambda: -2.0 * (fmap.D.T @ (w * R.value.ravel())),
+    info = QuadraticInX(fmap.x, fmap.dirichlet_hessian, g=lambda: -2.0 * (fmap.D.T @ (w * np.asarray(R.value).ravel())),
                         c=lambda: const, name="arap")
     return _tagged(expr, info)
 

@@ -9,6 +9,7 @@ loops over elements in Python. A "face" of a ``d``-simplex is one of its
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, overload
 
 import numpy as np
 
@@ -102,6 +103,14 @@ def face_adjacency(T: np.ndarray) -> np.ndarray:
     pairs = np.stack([owner[order[two]], owner[order[two + 1]]], axis=1)
     pairs.sort(axis=1)
     return pairs[np.lexsort(pairs.T[::-1])]
+
+
+@overload
+def boundary_faces(T: np.ndarray, *, return_elements: Literal[False] = False) -> np.ndarray: ...
+
+
+@overload
+def boundary_faces(T: np.ndarray, *, return_elements: Literal[True]) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 def boundary_faces(T: np.ndarray, *, return_elements: bool = False

@@ -99,8 +99,8 @@ def distortion_bound(cfg: RunConfigBase, result: MapResult | None = None) -> tup
         k, kind = min(vals)
         return k, ("bcd bound" if kind == "bcd" else f"{kind}: implied bound k²")
     if isinstance(cfg, QuasiconformalConfig) and result is not None:
-        k = result.extra.get("final_k")
-        return (float(k), "final eqc k") if k is not None and np.isfinite(k) else (None, "")
+        final_k = result.extra.get("final_k")
+        return (float(final_k), "final eqc k") if final_k is not None and np.isfinite(final_k) else (None, "")
     return None, ""
 
 

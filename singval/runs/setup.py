@@ -73,6 +73,7 @@ def build_mesh(spec: MeshSpec) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         m = smesh.load(spec.file)
         where = spec.file
     else:
+        assert spec.counts is not None  # the mesh model fills them in for 'generate'
         counts = [int(c) for c in spec.counts]
         d = len(counts)
         if spec.extent is None:
@@ -81,9 +82,9 @@ def build_mesh(spec: MeshSpec) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
             lo, hi = np.asarray(spec.extent[0], float), np.asarray(spec.extent[1], float)
             origin, spacing = lo, (hi - lo) / (np.asarray(counts) - 1)
         if d == 3:
-            m = smesh.bar(*counts, spacing=spacing, origin=origin)
+            m = smesh.bar(counts[0], counts[1], counts[2], spacing=spacing.tolist(), origin=origin.tolist())
         else:
-            m = smesh.rectangle(*counts, spacing=spacing, origin=origin)
+            m = smesh.rectangle(counts[0], counts[1], spacing=spacing.tolist(), origin=origin.tolist())
         where = f"{spec.generate} {counts}"
     V, T = smesh.validate(m.vertices, m.elements, orient=spec.orient, where=where)
     return V, T
@@ -171,6 +172,7 @@ def build_handles(specs: Sequence[HandleSpec], V: NDArray[np.float64], *, source
             elif h.vertices is not None:
                 idx = select_vertices(V, indices=h.vertices, name=name)
             else:
+                assert h.box is not None  # the handle model requires one of corners, vertices, box
                 box = (h.box.min if h.box.min is not None else [None] * d,
                        h.box.max if h.box.max is not None else [None] * d)
                 idx = select_vertices(V, box=box, name=name)

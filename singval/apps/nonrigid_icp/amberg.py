@@ -65,7 +65,7 @@ def amberg_loop(ws: Workspace, *, steps: Sequence[Sequence[float]] | None, lambd
         return lu.solve((E.T @ np.asarray(P, dtype=float).ravel()) / ns).reshape(-1, 3)
 
     out = LoopOutput(U=fmap.V.copy(), solver=f"trimesh.registration.nricp_amberg (trimesh {trimesh.__version__})",
-                     solver_version=trimesh.__version__)
+                     solver_version=str(trimesh.__version__))
     recs = [np.asarray(r, dtype=float) for r in (records if isinstance(records, list) else [records])]
     for i, P in enumerate(recs):
         U = fmap.V.copy() if i == 0 else induced(P)

@@ -122,7 +122,9 @@ def render_sequence(result: Registration, path: str | os.PathLike, *, steps: int
     SF = result.source[1]
     n = len(result.sequence)
     idx = sorted(set(np.linspace(0, n - 1, max(2, min(steps, n))).round().astype(int).tolist()))
-    meshes, scalars, titles = [], [], []
+    meshes: list[Any] = []
+    scalars: list[Any] = []
+    titles: list[str] = []
     for i in idx:
         meshes.append((result.sequence[i], SF))
         scalars.append(face_distortion(result, result.map_sequence[i]))

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
+from rich.console import JustifyMethod
 from rich.table import Table
 
 from singval.runs.batch.stats import SOLVED, relative_difference
@@ -50,7 +51,7 @@ def comparison_table(rows: Sequence[dict], title: str | None = None) -> Table:
                        ("objective", "right"), ("rel. diff", "right"), ("max distortion", "right"),
                        ("bound", "right"), ("worst viol.", "right"), ("flips", "right"), ("iters", "right"),
                        ("solver its", "right"), ("compile s", "right"), ("solve s", "right"), ("total s", "right")):
-        t.add_column(name, justify=just, overflow="fold")
+        t.add_column(name, justify=cast(JustifyMethod, just), overflow="fold")
     for r in rows:
         st = str(r.get("status"))
         style = "green" if st == SOLVED else ("yellow" if st in ("bound_violated", "infeasible") else "red")

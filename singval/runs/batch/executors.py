@@ -416,8 +416,8 @@ class DaskExecutor:
         self.timeout = timeout
         self.command = list(command) if command else None
         self.threads = threads
-        self.cluster = None
-        self.client = None
+        self.cluster: Any = None  # distributed's LocalCluster / Client once started
+        self.client: Any = None
         self._futures: list = []
         self._start()
 

@@ -13,6 +13,7 @@ from rich.progress import (
     MofNCompleteColumn,
     Progress,
     SpinnerColumn,
+    TaskID,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
@@ -60,7 +61,7 @@ class BatchProgress:
         self.console = console or Console(stderr=True, highlight=False, soft_wrap=True)
         self.quiet = quiet
         self.progress: Progress | None = None
-        self.task = None
+        self.task: TaskID = TaskID(0)  # set with the bar (self.progress) and only used when there is one
         self.done = self.failed = self.running = 0
         self.total = 0
         self.t0 = time.perf_counter()
