@@ -64,7 +64,7 @@ def _mean_value_matrix(V: NDArray[np.float64], F: NDArray[np.int64], n: int,
 
 def _ring(F: NDArray[np.int64], p: int) -> NDArray[np.int64]:
     """The neighbours of vertex ``p`` in cyclic (counter-clockwise, seen from outside) order."""
-    fan = F[(F == p).any(axis=1)]
+    fan = F[np.equal(F, p).any(axis=1)]
     nxt = {}
     for tri in fan:
         r = int(np.flatnonzero(tri == p)[0])
@@ -192,7 +192,7 @@ def spherical_embedding(V: NDArray[np.float64], F: NDArray[np.int64], *, pole: i
     ring = _ring(F, pole)
     seg = np.linalg.norm(V[np.roll(ring, -1)] - V[ring], axis=1)
     ang = 2 * np.pi * np.concatenate([[0.0], np.cumsum(seg)[:-1]]) / seg.sum()
-    fan = (F == pole).any(axis=1)
+    fan = np.equal(F, pole).any(axis=1)
     Fk = F[~fan]
     free = np.setdiff1d(used, np.concatenate([[pole], ring]))
     unused = np.setdiff1d(np.arange(n), used)
