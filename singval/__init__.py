@@ -31,7 +31,7 @@ def _solve_method(problem: _cp.Problem, *args: object, **kwargs: object) -> floa
     result = solve(problem, *args, **kwargs)  # type: ignore[arg-type]
     problem._solver_stats = _SolverStats(solver_name=result.solver, solve_time=result.total_time,
                                          num_iters=result.n_iterations, extra_stats={"singval": result})
-    problem.singval_result = result
+    problem.singval_result = result  # type: ignore[attr-defined]  # a documented extra attribute
     return result.objective
 
 

@@ -66,7 +66,7 @@ def facts_repr(name: str, facts: Mapping[str, Any]) -> str:
     return f"{name}(" + ", ".join(f"{k}={v}" for k, v in _shown(facts)) + ")"
 
 
-def sparkline_svg(values: Sequence[float], width: int = 160, height: int = 32) -> str:
+def sparkline_svg(values: Sequence[float | None], width: int = 160, height: int = 32) -> str:
     """An inline SVG polyline of ``values`` (e.g. the objective per iteration); empty for < 2 finite values.
 
     Parameters
@@ -93,7 +93,7 @@ def sparkline_svg(values: Sequence[float], width: int = 160, height: int = 32) -
             f'points="{points}"/></svg>')
 
 
-def facts_html(name: str, facts: Mapping[str, Any], history: Sequence[float] | None = None,
+def facts_html(name: str, facts: Mapping[str, Any], history: Sequence[float | None] | None = None,
                history_label: str = "objective") -> str:
     """A small HTML table of ``facts`` with an optional sparkline of ``history``.
 
@@ -102,7 +102,7 @@ def facts_html(name: str, facts: Mapping[str, Any], history: Sequence[float] | N
     name : str
         Title (class name).
     facts : mapping of str to object
-    history : sequence of float, optional
+    history : sequence of float (None entries skipped), optional
         Drawn as a sparkline row (e.g. objective per main iteration).
     history_label : str
 

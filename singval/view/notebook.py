@@ -63,7 +63,7 @@ def run_view_of(obj: Any) -> RunView:
     if isinstance(obj, (str, os.PathLike)):
         from singval.view.runfolder import load_run
 
-        return load_run(obj)
+        return load_run(Path(obj))
     if all(hasattr(obj, a) for a in ("V", "T", "U", "certificate")):
         return _from_map_result(obj)
     raise ViewError(f"show() takes a run folder or a map result (with V, T, U and a certificate); got "

@@ -77,8 +77,8 @@ class Workspace:
     target_features: NDArray | None = None
 
     def __post_init__(self) -> None:
-        self.target_boundary = boundary_edge_mask(self.TF)
-        self.source_boundary = boundary_edge_mask(self.SF)
+        self.target_boundary: NDArray[np.bool_] | None = boundary_edge_mask(self.TF)
+        self.source_boundary: NDArray[np.bool_] | None = boundary_edge_mask(self.SF)
         if not self.target_boundary.any():
             self.target_boundary = None
         if not self.source_boundary.any():

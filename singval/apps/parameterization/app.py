@@ -99,6 +99,13 @@ def _phase1_solver(phase1_solver: str | None, solver: str | None) -> tuple[str, 
     return ("SINGVAL_ADMM" if (solver or "").upper() == "SINGVAL_ADMM" else "CLARABEL"), None
 
 
+def _log_row(log_rows: IterationLog, row: dict) -> None:
+    """Keep a repair row and pass it on to the progress callback (if any)."""
+    log_rows.rows.append(row)
+    if log_rows.progress:
+        log_rows.progress(row)
+
+
 def feasible_start(fmap: SimplicialMap, k: float, fixed: tuple, *, log_rows: IterationLog, solver: str = "CLARABEL",
                    rings: int = 2, phase1_max_iters: int = 30, margin: float = 1e-3,
                    solver_options: dict | None = None) -> dict:
@@ -136,7 +143,7 @@ def feasible_start(fmap: SimplicialMap, k: float, fixed: tuple, *, log_rows: Ite
 
     U, info = repair(fmap.V, fmap.T, fmap.U, k, fixed, solver=solver, rings=rings,
                      phase1_max_iters=phase1_max_iters, margin=margin, solver_options=solver_options,
-                     progress=lambda row: (log_rows.rows.append(row), log_rows.progress and log_rows.progress(row)))
+                     progress=lambda row: _log_row(log_rows, row))
     fmap.set(U)
     info["violation"] = _violation(fmap.differentials(), k)
     return info

@@ -89,7 +89,7 @@ def sample_path(name: str) -> Path:
     except ImportError as exc:
         raise MeshError(f"sample {name!r} ships inside the {package} package, which is not installed "
                         f"(pip install {package}); or pass a surface file path.") from exc
-    path = Path(os.path.dirname(mod.__file__)) / rel
+    path = Path(os.path.dirname(str(mod.__file__))) / rel
     if not path.exists():
         raise MeshError(f"sample {name!r}: {path} is missing from the installed {package}; "
                         "pass a surface file path instead.")

@@ -23,7 +23,7 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from singval.errors import OutputError
 from singval.progressbar import progress_enabled
@@ -202,7 +202,7 @@ class _Batch:
     def wait_for_others(self, keys: list[str], poll: float) -> None:
         """Block until no live batch but this one holds a claim on ``keys``."""
         told = False
-        while holders := claims.holders(self.store, keys, self.summary.batch_id):
+        while holders := claims.holders(self.store, keys, cast(str, self.summary.batch_id)):
             if not told:
                 h = holders[0]
                 msg = (f"{len(holders)} run(s) are being run by another batch ({h['batch_id']}, pid {h['pid']} on "
@@ -315,7 +315,7 @@ def _rounds(state: _Batch, keys: list[str], *, force: bool, retry_failed: bool, 
             return plan_status(state.specs[key], row, state.out_dir, force=force and f,
                                retry_failed=retry_failed and f) != "skip"
 
-        mine, busy = claims.claim(state.store, keys, state.summary.batch_id, wanted)
+        mine, busy = claims.claim(state.store, keys, cast(str, state.summary.batch_id), wanted)
         if state.progress is not None:
             if first:
                 skipped = len(keys) - len(mine) - len(busy)
