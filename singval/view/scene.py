@@ -159,8 +159,8 @@ def draw(plotter: Any, run: RunView, surf: Surfaces, opts: SceneOptions) -> dict
     """
     name = _field(run, opts)
     lo, hi, bound = field_range(run, name)
-    common = {"scalars": name, "cmap": CMAP, "clim": (lo, hi), "show_scalar_bar": False, "show_edges": opts.edges,
-              "preference": "cell"}
+    common: dict[str, Any] = {"scalars": name, "cmap": CMAP, "clim": (lo, hi), "show_scalar_bar": False,
+                              "show_edges": opts.edges, "preference": "cell"}
     drawn = []
     if run.sequence is not None:  # ICP: the volumetric map encloses the source; see through it
         common["opacity"] = 0.3
@@ -175,8 +175,8 @@ def draw(plotter: Any, run: RunView, surf: Surfaces, opts: SceneOptions) -> dict
         drawn.append("rest")
     if run.sequence is not None:
         src = _source_step(run, opts.step)
-        kw = dict(common, scalars=_SOURCE_FIELD, opacity=1.0) if _SOURCE_FIELD in src.cell_data else \
-            {"color": "#d08c5a"}
+        kw: dict[str, Any] = dict(common, scalars=_SOURCE_FIELD, opacity=1.0) if _SOURCE_FIELD in src.cell_data \
+            else {"color": "#d08c5a"}
         if name != _SOURCE_FIELD:
             kw["clim"] = field_range(run, _SOURCE_FIELD)[:2]
         plotter.add_mesh(src, name="source", **kw)
