@@ -49,6 +49,7 @@ class MeshSpec(_Strict):
             if self.counts is not None or self.extent is not None:
                 raise ValueError("'counts' and 'extent' only apply to 'generate', not to 'file'")
             return self
+        assert self.generate is not None  # exactly one of generate and file (checked above)
         d = GENERATORS[self.generate]
         if self.counts is None:
             raise ValueError(f"'generate: {self.generate}' needs 'counts' ({d} vertex counts, each >= 2)")

@@ -325,7 +325,7 @@ class RotationGeodesicConfig(_GeodesicKeys):
 
     def endpoints(self) -> list[tuple[str, RotationSpec, RotationSpec]]:
         """``(key, from, to)`` per path in order; ``key`` is ``""`` or ``"pairs.<i>."`` (for messages)."""
-        out = [("", self.from_, self.to)] if self.from_ is not None else []
+        out = [("", self.from_, self.to)] if self.from_ is not None and self.to is not None else []  # both or neither
         return out + [(f"pairs.{i}.", p.from_, p.to) for i, p in enumerate(self.pairs)]
 
 

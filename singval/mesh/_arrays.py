@@ -8,11 +8,12 @@ geometric checks (degenerate, inverted elements, unused vertices) live in
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from singval.errors import MeshError
 
 
-def as_vertices(V: np.ndarray, *, dims: tuple[int, ...] = (2, 3), name: str = "V") -> np.ndarray:
+def as_vertices(V: ArrayLike, *, dims: tuple[int, ...] = (2, 3), name: str = "V") -> np.ndarray:
     """Return ``V`` as a C-contiguous ``(n, d)`` float64 array, ``d`` in ``dims``.
 
     Raises
@@ -34,7 +35,7 @@ def as_vertices(V: np.ndarray, *, dims: tuple[int, ...] = (2, 3), name: str = "V
     return np.ascontiguousarray(arr, dtype=np.float64)
 
 
-def as_elements(T: np.ndarray, *, n_cols: int | tuple[int, ...], n_vertices: int | None = None,
+def as_elements(T: ArrayLike, *, n_cols: int | tuple[int, ...], n_vertices: int | None = None,
                 name: str = "T") -> np.ndarray:
     """Return ``T`` as a C-contiguous ``(m, k)`` int64 array, ``k`` in ``n_cols``.
 

@@ -150,7 +150,7 @@ def _auto_resolution(V: NDArray, F: NDArray, max_tets: int) -> int:
 
 def _voxel_mesh(V: NDArray, F: NDArray, resolution: int) -> EnclosingMesh:
     keep, counts, origin, h = _voxels(V, F, resolution)
-    mesh = bar(counts[0] + 1, counts[1] + 1, counts[2] + 1, spacing=h, origin=origin)
+    mesh = bar(counts[0] + 1, counts[1] + 1, counts[2] + 1, spacing=h, origin=origin.tolist())
     cells = np.flatnonzero(keep.ravel())
     T = mesh.elements.reshape(-1, 6, 4)[cells].reshape(-1, 4)
     Vm, Tm, _ = remove_unused_vertices(mesh.vertices, T)

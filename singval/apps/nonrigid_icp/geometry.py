@@ -80,7 +80,7 @@ def as_surface(V: ArrayLike, F: ArrayLike, name: str = "surface") -> Surface:
     used = np.unique(F)
     remap = np.full(len(V), -1, dtype=np.int64)
     remap[used] = np.arange(used.size)
-    V, F = np.ascontiguousarray(V[used]), remap[F]
+    V, F = np.ascontiguousarray(V[used]), np.asarray(remap[F], dtype=np.int64)
     diag = bbox_diagonal(V)
     area = surface_area(V, F)
     if not diag > 0 or not area > 1e-12 * diag**2:

@@ -250,7 +250,7 @@ def report_blocks(rows: Sequence[dict], out: Path, *, shift: float = 10.0, title
         mine = [r for r in rows if solver_label(r, with_preset) == s]
         solved = [r for r in mine if r.get("status") == SOLVED]
         t_common = [float(by_problem[p][s]["total_time"]) for p in common]
-        g = [gaps[p][s] for p in by_problem if gaps[p].get(s) is not None]
+        g = [gap for p in by_problem if (gap := gaps[p].get(s)) is not None]
         stats[s] = {"runs": len(mine), "solved": len(solved), "success": len(solved) / len(mine) if mine else None,
                     "statuses": dict(Counter(str(r.get("status")) for r in mine)),
                     "sgm_time": shifted_geometric_mean(t_common, shift) if t_common else None,
@@ -267,7 +267,7 @@ def report_blocks(rows: Sequence[dict], out: Path, *, shift: float = 10.0, title
     blocks.append(("h", 2, "Solvers"))
     hdr = ["solver", "version", "success rate", f"shifted geo. mean time (shift {shift:g} s)", "relative to best",
            "median objective gap", "max objective gap", "statuses"]
-    trs = []
+    trs: list[list[Any]] = []
     for s in solvers:
         v = stats[s]
         rel = v["sgm_time"] / best_sgm if v["sgm_time"] is not None and best_sgm else None
@@ -288,8 +288,8 @@ def report_blocks(rows: Sequence[dict], out: Path, *, shift: float = 10.0, title
     trs = []
     for p in sorted(by_problem, key=lambda p: names[p]):
         runs = by_problem[p]
-        solved = [float(r["objective"]) for r in runs.values() if r.get("status") == SOLVED
-                  and r.get("objective") is not None]
+        objectives = [float(r["objective"]) for r in runs.values() if r.get("status") == SOLVED
+                      and r.get("objective") is not None]
         n_el = next((r.get("n_elements") for r in runs.values() if r.get("n_elements")), None)
         cells = []
         for s in solvers:
@@ -299,7 +299,7 @@ def report_blocks(rows: Sequence[dict], out: Path, *, shift: float = 10.0, title
                 cells.append("best" if gaps[p][s] == 0 else _f(gaps[p][s], ".2e"))
             else:
                 cells.append(str(runs[s].get("status")))
-        trs.append([names[p], _f(n_el, ".0f"), _f(min(solved) if solved else None, ".8g"), *cells])
+        trs.append([names[p], _f(n_el, ".0f"), _f(min(objectives) if objectives else None, ".8g"), *cells])
     blocks.append(("table", hdr, trs))
 
     blocks.append(("h", 2, "Runs"))
