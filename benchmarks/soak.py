@@ -163,7 +163,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-rounds", type=int, default=500)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "soak.md")
     ap.add_argument("--keep", action="store_true", help="keep the work folder")
+    ap.add_argument("--snapshot", type=Path, metavar="WORK", help="write the table of a soak still running in WORK "
+                    "(its rounds so far, the store and folders as they are now) and exit")
+    ap.add_argument("--started-as", default=None, help="with --snapshot: the command line the soak was started with")
     args = ap.parse_args(argv)
+    if args.snapshot is not None:
+        return snapshot(args, argv)
     rng = random.Random(args.seed)
     work = Path(tempfile.mkdtemp(prefix="singval-soak-"))
     out, db = work / "runs", work / "results.sqlite"
@@ -209,6 +214,24 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if ok else 1
 
 
+def snapshot(args, argv: list[str] | None) -> int:
+    """The table of a soak still running (``--snapshot WORK``): its finished rounds and the store now."""
+    work = args.snapshot
+    lines = (work / "soak.log").read_text().splitlines()
+    load0 = lines[0].split("; ", 1)[1] if lines else "?"
+    rounds = [json.loads(ln) for ln in lines[1:] if ln.startswith('{"run_kills"')]
+    res = check(work / "runs", work / "results.sqlite", args.runs)
+    res.update(rounds=f"{len(rounds)} finished + 1 running", batch_kills=sum(r["batch_killed"] for r in rounds),
+               run_kills=sum(r["run_kills"] for r in rounds), orphans=sum(r["orphans"] for r in rounds),
+               max_orphan_wait=max([r["orphan_wait"] for r in rounds] or [0]), final_rc="(still running)",
+               wall_s="(still running)", stray_processes_at_end="(still running)")
+    ok = (res["rows"] == res["distinct_keys"] == res["distinct_k"] and res["folders"] == res["complete_folders"]
+          and not res["folders_without_row"] and not res["orphans"])
+    args.out = args.out if args.out.name != "soak.md" else args.out
+    write_table(args, res, load0, uptime(), ok, argv, partial=True)
+    return 0
+
+
 def _cmdline(pid: int) -> str:
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
@@ -216,16 +239,21 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
-def write_table(args, res: dict, load0: str, load1: str, ok: bool, argv: list[str] | None) -> None:
+def write_table(args, res: dict, load0: str, load1: str, ok: bool, argv: list[str] | None,
+                partial: bool = False) -> None:
     cmd = "python benchmarks/soak.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    if partial and args.started_as:
+        cmd = f"{args.started_as}` (snapshot: `{cmd.strip()}"
     lines = [
         "# Soak: a batch under random kill -9, resumed until complete", "",
         f"Command: `{cmd.strip()}` — {args.runs} runs (bar_arap_bcd, mesh 5x2x2, 2 iterations, "
         f"{args.solver}, one constraints.0.k value per run), {args.workers} workers, a kill every "
         f"{args.gap[0]:g}-{args.gap[1]:g} s for the first {args.chaos:g} s ({args.batch_kill:.0%} of kills hit the "
         "batch, the rest a run process), each round `singval batch ... --retry-failed`.", "",
-        f"Load at start: `{load0}`  ", f"Load at end: `{load1}`", "",
-        f"Result: **{'PASS' if ok else 'FAIL'}**", "",
+        f"Load at start: `{load0}`  ", f"Load at {'the snapshot' if partial else 'end'}: `{load1}`", "",
+        (f"Snapshot of a soak still running: **{'no invariant broken so far' if ok else 'FAIL'}** (rows, keys, "
+         "complete folders, duplicates and orphans as they are now; the remaining runs have no row yet)"
+         if partial else f"Result: **{'PASS' if ok else 'FAIL'}**"), "",
         "| quantity | value |", "|---|---|",
     ]
     names = {"planned": "runs planned", "rows": "rows in the store", "distinct_keys": "distinct run keys",
