@@ -163,6 +163,53 @@ def _uniqueness_warning(radius: float, stacklevel: int) -> None:
     )
 
 
+def _checked_inputs(rotations: Any, n_links: Any, tol_deg: Any, atol: float) -> tuple[Any, bool]:
+    """The inputs as a (k, 3, 3) stack (and whether they came as a Rotation), ``n_links`` and ``tol_deg`` checked."""
+    R, as_rot = _as_rotations(rotations, "rotations", atol=atol)
+    if R.ndim == 2:
+        R = R[None]
+    if R.ndim != 3:
+        raise ShapeError(f"rotations must be a stack (k, 3, 3); got shape {R.shape}.")
+    if R.shape[0] < 1:
+        raise ShapeError("rotations is empty; give at least one rotation.")
+    if n_links is not None and (isinstance(n_links, bool) or not isinstance(n_links, (int, np.integer))
+                                or n_links < 1):
+        raise ShapeError(f"n_links must be an integer >= 1, or None for the exact mean; got {n_links!r}.")
+    if not (isinstance(tol_deg, (int, float)) and np.isfinite(tol_deg) and tol_deg > 0):
+        raise ParameterValueError(f"tol_deg must be a positive number of degrees; got {tol_deg!r}.")
+    return R, as_rot
+
+
+def _start(init: Any, Ra: Any, wa: Any, active: Any, k: int, n: int, atol: float, name: Any, opts: Any,
+           results: dict[str, Any]) -> tuple[Any, Any]:
+    """The starting mean and chains (``None`` unless given) of the positive-weight inputs ``Ra``: the paper's
+    centroid step (its solve kept in ``results``), a given rotation, or given chains."""
+    if isinstance(init, str):
+        if init != "paper":
+            raise SingvalError(f"init must be 'paper' or an array; got {init!r}.")
+        # Step 1: (22) with n = 1 from the Euclidean centroid.
+        centroid = (wa[:, None, None] * Ra).sum(axis=0)
+        nodes = [[Ra[j], 0] for j in range(len(Ra))]
+        prob, X = _chain_problem(nodes, 1, np.sqrt(wa), centroid[None])
+        results["centroid"] = _solve(prob, name, opts, "karcher_mean centroid step")
+        return project_to_rotations(np.asarray(X.value)[0]), None
+    I0 = np.asarray(init, dtype=float)
+    if I0.shape == (3, 3):
+        mean0, _ = _as_rotations(I0, "init", atol=max(atol, 1e-4))
+        return mean0, None
+    if I0.shape == (k, n + 1, 3, 3):
+        start = I0[active]
+        if not np.all(np.isfinite(start)):
+            raise ParameterValueError("init chains of positive-weight inputs contain NaN or inf.")
+        start = project_to_rotations(start)
+        start[:, 0] = Ra
+        mean0 = project_to_rotations(start[:, -1].mean(axis=0))
+        start[:, -1] = mean0
+        return mean0, start
+    raise ShapeError(f"init must be 'paper', a rotation (3, 3) or chains ({k}, {n + 1}, 3, 3); "
+                     f"got shape {I0.shape}.")
+
+
 def karcher_mean(
     rotations: ArrayLike | Rotation,
     weights: ArrayLike | None = None,
@@ -230,19 +277,8 @@ def karcher_mean(
         its index), or bad weights (negative, NaN, all zero).
     """
     t0 = time.perf_counter()
-    R, as_rot = _as_rotations(rotations, "rotations", atol=atol)
-    if R.ndim == 2:
-        R = R[None]
-    if R.ndim != 3:
-        raise ShapeError(f"rotations must be a stack (k, 3, 3); got shape {R.shape}.")
+    R, as_rot = _checked_inputs(rotations, n_links, tol_deg, atol)
     k = R.shape[0]
-    if k < 1:
-        raise ShapeError("rotations is empty; give at least one rotation.")
-    if n_links is not None and (isinstance(n_links, bool) or not isinstance(n_links, (int, np.integer))
-                                or n_links < 1):
-        raise ShapeError(f"n_links must be an integer >= 1, or None for the exact mean; got {n_links!r}.")
-    if not (isinstance(tol_deg, (int, float)) and np.isfinite(tol_deg) and tol_deg > 0):
-        raise ParameterValueError(f"tol_deg must be a positive number of degrees; got {tol_deg!r}.")
     w = _check_weights(weights, k)
     if n_links is None:
         return _exact(R, w, k, init, solver, loop_options, float(tol_deg), atol, t0, as_rot, return_result)
@@ -261,31 +297,7 @@ def karcher_mean(
         return _karcher_out(R, w, chains, mean, radius, results, t0, n, as_rot, return_result)
 
     # ---- starting chains (ka, n+1, 3, 3)
-    start = None
-    if isinstance(init, str):
-        if init != "paper":
-            raise SingvalError(f"init must be 'paper' or an array; got {init!r}.")
-        # Step 1: (22) with n = 1 from the Euclidean centroid.
-        centroid = (wa[:, None, None] * Ra).sum(axis=0)
-        nodes = [[Ra[j], 0] for j in range(ka)]
-        prob, X = _chain_problem(nodes, 1, np.sqrt(wa), centroid[None])
-        results["centroid"] = _solve(prob, name, opts, "karcher_mean centroid step")
-        mean0 = project_to_rotations(np.asarray(X.value)[0])
-    else:
-        I0 = np.asarray(init, dtype=float)
-        if I0.shape == (3, 3):
-            mean0, _ = _as_rotations(I0, "init", atol=max(atol, 1e-4))
-        elif I0.shape == (k, n + 1, 3, 3):
-            start = I0[active]
-            if not np.all(np.isfinite(start)):
-                raise ParameterValueError("init chains of positive-weight inputs contain NaN or inf.")
-            start = project_to_rotations(start)
-            start[:, 0] = Ra
-            mean0 = project_to_rotations(start[:, -1].mean(axis=0))
-            start[:, -1] = mean0
-        else:
-            raise ShapeError(f"init must be 'paper', a rotation (3, 3) or chains ({k}, {n + 1}, 3, 3); "
-                             f"got shape {I0.shape}.")
+    mean0, start = _start(init, Ra, wa, active, k, n, atol, name, opts, results)
     if n == 1:
         if "centroid" not in results:  # init given: still solve the n = 1 problem from it
             nodes = [[Ra[j], 0] for j in range(ka)]
