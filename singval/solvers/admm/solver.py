@@ -27,11 +27,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from singval.errors import SolverError
 from singval.solvers.admm import kernels
+from singval.solvers.admm.accel import Anderson
 from singval.solvers.admm.extract import StructuredProblem
+from singval.solvers.admm.linsolve import FreeSolve
 from singval.solvers.admm.projections import project_anchored_min, project_ball, project_sigma_max_epigraph
 
 __all__ = ["AdmmOptions", "AdmmSolver"]
@@ -70,6 +71,12 @@ class AdmmOptions:
         divided by 4 (at most three times) and the iteration goes on.
     numba : bool
         Use the numba kernels (:mod:`.kernels`) for 3×3 projections when numba is installed.
+    linsolve : str
+        Factorisation of the x-update matrix (:mod:`.linsolve`): ``"auto"`` (the fastest
+        installed), ``"cholespy"`` or ``"superlu"``.
+    anderson : int
+        Window of the safeguarded Anderson acceleration (:mod:`.accel`; 0: plain ADMM). Used for
+        bi/bsi/bcd without energy budgets.
     eqc_max_iters : int
         Iterations per solve for eqc. An eqc step needs no exact ``τ``: the caller certifies
         each map's distortion by SVD and lowers ``k`` to it; the ADMM state carries over to the
@@ -90,33 +97,8 @@ class AdmmOptions:
     certify_tol: float = 2e-5
     eqc_max_iters: int = 400
     numba: bool = True
-
-
-class _Factor:
-    """Solve ``M_ff y = b`` for the free entries, split per coordinate when ``M`` is isotropic."""
-
-    def __init__(self, M: sp.csr_matrix, free: np.ndarray, d: int) -> None:
-        self.free = free
-        Mff = M[free][:, free].tocsc()
-        coord = free % d
-        cross = Mff.tocoo()
-        self.separable = bool(np.all(coord[cross.row] == coord[cross.col]))
-        if self.separable:
-            self.parts = []
-            for a in range(d):
-                sel = np.flatnonzero(coord == a)
-                if sel.size:
-                    self.parts.append((sel, spla.splu(Mff[sel][:, sel].tocsc())))
-        else:
-            self.lu = spla.splu(Mff)
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        if not self.separable:
-            return self.lu.solve(b)
-        out = np.empty_like(b)
-        for sel, lu in self.parts:
-            out[sel] = lu.solve(b[sel])
-        return out
+    linsolve: str = "auto"
+    anderson: int = 5
 
 
 class AdmmSolver:
@@ -180,7 +162,7 @@ class AdmmSolver:
     def _factorize(self) -> None:
         M = (self.Q + self.rho * self.n_c * self.L).tocsr()
         self.M = M
-        self.factor = _Factor(M, self.free, self.d)
+        self.factor = FreeSolve(M, self.free, self.d, self.opt.linsolve)
         self._factor_rho = self.rho
 
     def _scalars(self, theta):
@@ -255,6 +237,28 @@ class AdmmSolver:
         # bsi is certified with the best global scale s* = sqrt(max σmax · min σmin) (as the apps do)
         return float(np.sqrt(s[:, 0].max() / max(s[:, -1].min(), 1e-300)) / k - 1.0)
 
+    # ------------------------------------------------------------- Anderson
+    def _accelerator(self) -> Anderson | None:
+        if self.opt.anderson <= 0 or self.kind == "eqc" or self.Z3 is not None:
+            return None
+        if getattr(self, "_aa", None) is None or self._aa.window != self.opt.anderson:
+            sw = np.sqrt(self.w)
+            self._aa = Anderson(self.opt.anderson, np.concatenate([np.repeat(sw, self.d * self.d)] * 4 + [sw] * 4))
+        self._aa.reset()
+        self._aa.accepted = self._aa.rejected = 0
+        return self._aa
+
+    def _pack(self) -> np.ndarray:
+        """The fixed-point state ``(Z1, Z2, U1, U2, T1, T2, u1, u2)`` as one vector (a copy)."""
+        return np.concatenate([self.Z1.ravel(), self.Z2.ravel(), self.U1.ravel(), self.U2.ravel(),
+                               self.T1, self.T2, self.u1, self.u2])
+
+    def _unpack(self, s: np.ndarray) -> None:
+        m, d = self.m, self.d
+        b = m * d * d
+        self.Z1, self.Z2, self.U1, self.U2 = (s[i * b:(i + 1) * b].reshape(m, d, d) for i in range(4))
+        self.T1, self.T2, self.u1, self.u2 = (s[4 * b + i * m:4 * b + (i + 1) * m] for i in range(4))
+
     # ------------------------------------------------------------------ solve
     def solve(self) -> dict:
         """Run ADMM for the current anchors / k / targets; write the variables' values; return stats."""
@@ -290,7 +294,16 @@ class AdmmSolver:
         r_pri = r_dual = np.inf
         max_iters = opt.eqc_max_iters if self.kind == "eqc" else opt.max_iters
         use_kernels = kernels.AVAILABLE and d == 3 and opt.numba
+        acc = self._accelerator()
+        s_in = None
         for it in range(1, max_iters + 1):
+            if acc is not None:  # the next input: accelerated, plain, or the safeguard's fallback
+                if s_in is not None:
+                    nxt, _ = acc.step(s_in, self._pack())
+                    self._unpack(nxt.copy())
+                    s_in = nxt
+                else:
+                    s_in = self._pack()
             # x-update
             V = (self.Z1 - self.U1) + (self.Z2 - self.U2)
             if self.Z3 is not None:
@@ -351,6 +364,8 @@ class AdmmSolver:
                 tau_prev = tau_now
             else:
                 dual_ok = r_dual <= opt.eps_dual * dual_scale
+            log.debug("it %d rho %.3g r_pri %.3e (tol %.3e) r_dual %.3e (tol %.3e)", it, self.rho, r_pri,
+                      opt.eps_abs + eps_rel * scale, r_dual, opt.eps_dual * dual_scale)
             if it >= opt.min_iters and r_pri <= opt.eps_abs + eps_rel * scale and dual_ok:
                 violation = self._bound_violation(A)
                 if violation <= opt.certify_tol or tightened >= 3:
@@ -374,6 +389,9 @@ class AdmmSolver:
                     self.u1 /= factor
                     self.u2 /= factor
                     self._factorize()
+                    if acc is not None:  # the map changed with ρ: start a new history
+                        acc.reset()
+                        s_in = None
                     Mfc_x = self.M[free][:, self.fixed_cols] @ fixed_vals if self.fixed_cols.size else 0.0
         self.total_iterations += it
         self.x = x
@@ -389,4 +407,6 @@ class AdmmSolver:
         if status != "optimal" and self.kind != "eqc" and r_pri > 1e-2 * max(1.0, float(np.abs(A).max())):
             status = "infeasible_inaccurate"  # (eqc is always feasible: τ is free)
         return {"status": status, "objective": objective, "iterations": it, "time": time.perf_counter() - t0,
-                "primal_residual": r_pri, "dual_residual": r_dual, "rho": self.rho}
+                "primal_residual": r_pri, "dual_residual": r_dual, "rho": self.rho,
+                "aa_accepted": acc.accepted if acc is not None else 0,
+                "aa_rejected": acc.rejected if acc is not None else 0}
