@@ -6,7 +6,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-EXTRAS ?= dev,notebooks,dask,icp,docs,view,gpl-solvers
+EXTRAS ?= dev,notebooks,dask,icp,docs,view,gpl-solvers,fast
 
 .PHONY: venv demo test lint notebooks docs bench clean chromium
 

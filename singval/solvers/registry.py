@@ -22,6 +22,14 @@ _BACKENDS: dict[str, Backend] = {}
 #: tets (4,032 matrices) Clarabel 3.0 s per iteration, SCS 9.5 s, SINGVAL_ADMM 1.5 s.
 DEFAULT_CLARABEL_MAX_CONES = 20_000
 
+#: From this many singular-value matrices SINGVAL_ADMM is the default when the problem has its
+#: structure. Measured crossover on the bcd(2) bar bend (benchmarks/results/bench_core.md, 2,016 tets =
+#: 4,032 matrices): SINGVAL_ADMM 0.44 s per re-anchoring iteration, Clarabel 4.56 s, SCS 13.6 s; on the
+#: Figure 2 bar (2,784 tets) SINGVAL_ADMM certified the whole run in 16.8 s where Clarabel takes 3–4 s
+#: per iteration. Below it (a few hundred tets) Clarabel's handful of interior-point steps is as fast
+#: and more accurate.
+DEFAULT_ADMM_MIN_CONES = 2_000
+
 
 def register_backend(backend: Backend) -> None:
     """Make ``backend`` available under ``backend.name`` (replacing one of that name)."""
@@ -87,14 +95,17 @@ def solver_version(name: str) -> str:
 def default_solver(n_cones: int, admm_ok: bool = False) -> str:
     """The default backend for a problem with ``n_cones`` singular-value matrices.
 
-    Clarabel (interior point, accurate) up to :data:`DEFAULT_CLARABEL_MAX_CONES`; above it
-    SINGVAL_ADMM when ``admm_ok`` (the problem has its structure), else SCS; whichever is usable.
+    SINGVAL_ADMM from :data:`DEFAULT_ADMM_MIN_CONES` matrices when ``admm_ok`` (the problem has its
+    structure); otherwise Clarabel (interior point, accurate) up to :data:`DEFAULT_CLARABEL_MAX_CONES`
+    and SCS above it; whichever is usable.
     """
     usable = usable_solvers()
-    if n_cones <= DEFAULT_CLARABEL_MAX_CONES:
+    if admm_ok and n_cones >= DEFAULT_ADMM_MIN_CONES:
+        order = ["SINGVAL_ADMM", "CLARABEL", "SCS"]
+    elif n_cones <= DEFAULT_CLARABEL_MAX_CONES:
         order = ["CLARABEL", "SCS"]
     else:
-        order = (["SINGVAL_ADMM"] if admm_ok else []) + ["SCS", "CLARABEL"]
+        order = ["SCS", "CLARABEL"]
     for name in order + usable:
         if name in usable:
             return name

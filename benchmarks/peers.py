@@ -1,0 +1,165 @@
+"""Peers side by side: libigl's ARAP and SLIM on scale.py's twisted and bent bar, beside singval.
+
+Same meshes, same handles (the bar's two end slices at their twist-and-bend positions), same start
+map as ``benchmarks/scale.py``. libigl's ARAP (element energy, hard handles; no bound) and SLIM
+(symmetric Dirichlet, flip-free, soft handles with libigl's default weight 1e5; no hard bound) are
+iterated one step at a time until their energy changes by less than ``--rtol`` relative (at most
+``--max-iters``). Each is certified like singval: max conformal distortion σmax/σmin and flips from
+numpy's SVD of the final map. singval's row is read from ``results/scale.csv`` (its bounded run,
+bcd(3), on the same mesh). Needs the ``bench`` extra (``pip install 'singval[bench]'``).
+
+    python benchmarks/peers.py --sizes 8k,60k
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+from csvrows import read_rows  # noqa: E402
+from scale import SIZES, K, twist_bend  # noqa: E402
+
+
+def distortion(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> tuple[float, int, float]:
+    """Max σmax/σmin over elements, flips (det <= 0), symmetric Dirichlet energy (volume-weighted)."""
+    from singval.maps import SimplicialMap
+
+    f = SimplicialMap(V, T, U0=U)
+    A = f.differentials()
+    s = np.linalg.svd(A, compute_uv=False)
+    det = np.linalg.det(A)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sd = float(np.sum(f.volumes * np.sum(s**2 + 1.0 / s**2, axis=1)))
+        ratio = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    return float(ratio.max()), int(np.sum(det <= 0)), sd
+
+
+def run_peer(size: str, method: str, rtol: float, max_iters: int) -> dict:
+    import igl
+
+    from singval.mesh import bar
+
+    mesh = bar(*SIZES[size])
+    V, T = np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.elements)
+    U0 = twist_bend(V)
+    b = np.flatnonzero((V[:, 0] <= V[:, 0].min() + 0.5) | (V[:, 0] >= V[:, 0].max() - 0.5)).astype(np.int32)
+    bc = U0[b]
+    t0 = time.perf_counter()
+    if method == "ARAP":
+        data = igl.ARAPData()
+        data.energy = igl.ARAP_ENERGY_TYPE_ELEMENTS
+        data.max_iter = 1
+        igl.arap_precomputation(V, T.astype(np.int64), 3, b, data)
+        U = U0.copy()
+
+        def energy(U):
+            from singval.maps import SimplicialMap
+
+            A = SimplicialMap(V, T, U0=U).differentials()
+            import singval as sv
+
+            R = sv.project_to_rotations(A)
+            return float(np.sum((A - R) ** 2))
+
+        step = lambda U: igl.arap_solve(bc, data, U)  # noqa: E731
+    else:
+        data = igl.slim_precompute(np.asfortranarray(V), np.asfortranarray(T.astype(np.int32)),
+                                   np.asfortranarray(U0), igl.MappingEnergyType.SYMMETRIC_DIRICHLET, b,
+                                   np.asfortranarray(bc), 1e5)
+        U = U0.copy()
+        energy = lambda U: distortion(V, T, U)[2]  # noqa: E731
+        step = lambda U: igl.slim_solve(data, 1)  # noqa: E731
+    t_setup = time.perf_counter() - t0
+    e_prev = energy(U)
+    t_energy = 0.0
+    it, converged = 0, False
+    while it < max_iters and not converged:
+        U = np.asarray(step(U), dtype=float)
+        it += 1
+        t1 = time.perf_counter()
+        e = energy(U)
+        t_energy += time.perf_counter() - t1  # the stopping test is ours, not the peer's: not timed
+        converged = abs(e_prev - e) <= rtol * max(abs(e), 1e-300)
+        e_prev = e
+    wall = time.perf_counter() - t0 - t_energy
+    dist, flips, _ = distortion(V, T, U)
+    return dict(size=size, m=len(T), method=method, iterations=it, converged=converged, wall_s=wall,
+                setup_s=t_setup, max_distortion=dist, flips=flips, handle_error=float(np.abs(U[b] - bc).max()),
+                peak_rss_gib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, load=os.getloadavg()[0])
+
+
+def table(rows: list[dict], scale_rows: list[dict]) -> str:
+    lines = ["| tets | method | bound | iterations | converged | wall s | max conformal distortion | flips | "
+             "max handle error | peak RSS GiB | load |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    ours = {r["size"]: r for r in scale_rows if not r.get("failed")}
+    for size in sorted({r["size"] for r in rows}, key=lambda s: SIZES[s][0]):
+        for r in [r for r in rows if r["size"] == size]:
+            lines.append(f"| {r['m']} | libigl {r['method']} | none | {r['iterations']} | {r['converged']} | "
+                         f"{float(r['wall_s']):.1f} | {float(r['max_distortion']):.4f} | {r['flips']} | "
+                         f"{float(r['handle_error']):.1e} | {float(r['peak_rss_gib']):.2f} | {float(r['load']):.1f} |")
+        if size in ours:
+            o = ours[size]
+            lines.append(f"| {o['m']} | singval SINGVAL_ADMM | bcd({K:g}), certified {o['certified']} | {o['outer']} | "
+                         f"{o['converged']} | {float(o['total_s']):.1f} | {float(o['max_distortion']):.4f} | "
+                         f"{o['flips']} | 0 (hard) | {float(o['peak_rss_gib']):.2f} | {float(o['load']):.1f} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", default="8k,60k")
+    ap.add_argument("--methods", default="ARAP,SLIM")
+    ap.add_argument("--rtol", type=float, default=1e-4)
+    ap.add_argument("--max-iters", type=int, default=100)
+    ap.add_argument("--timeout", type=float, default=1800.0)
+    ap.add_argument("--out", default=str(HERE / "results" / "peers"))
+    ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        print(json.dumps(run_peer(args.worker[0], args.worker[1], args.rtol, args.max_iters)))
+        return
+    out = Path(args.out)
+    rows = read_rows(out.with_suffix(".csv"), missing_ok=True)
+    for size in args.sizes.split(","):
+        for method in args.methods.split(","):
+            print(f"[peers] {size} {method} ...", file=sys.stderr, flush=True)
+            cmd = [sys.executable, __file__, "--worker", size, method, "--rtol", str(args.rtol),
+                   "--max-iters", str(args.max_iters)]
+            try:
+                done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout, check=True)
+            except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:
+                print(f"    failed: {exc}", file=sys.stderr, flush=True)
+                continue
+            row = json.loads(done.stdout.strip().splitlines()[-1])
+            rows = [r for r in rows if (r["size"], r["method"]) != (size, method)] + [row]
+            import csv
+
+            with open(out.with_suffix(".csv"), "w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
+                w.writeheader()
+                w.writerows(rows)
+    scale_rows = read_rows(HERE / "results" / "scale.csv", missing_ok=True)
+    text = ("# peers: libigl ARAP and SLIM beside singval on the twisted and bent bar\n\n"
+            f"Same meshes, handles and start map as `scale.py`; peers iterated until their energy changes by "
+            f"< {args.rtol:g} relative (at most {args.max_iters} iterations); distortion and flips by numpy SVD "
+            "of each final map; singval's row from `results/scale.csv`. 2 cores shared with other jobs (load "
+            "column). Command: `python benchmarks/peers.py " + " ".join(sys.argv[1:]) + "`\n\n"
+            + table(rows, scale_rows) + "\n")
+    out.with_suffix(".md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
