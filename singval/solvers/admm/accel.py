@@ -65,6 +65,9 @@ class Anderson:
     def step(self, s: Array, g: Array) -> tuple[Array, float]:
         """The next input after a plain iteration mapped ``s`` to ``g = G(s)``.
 
+        (Products by ``einsum``, not BLAS: multi-threaded BLAS on these long thin products cost 4×
+        the CPU time on the shared 2-core machine, measured.)
+
         Parameters
         ----------
         s, g : ndarray, shape (n,)
@@ -78,7 +81,7 @@ class Anderson:
             ``||g - s||`` in the weighted norm.
         """
         f = (g - s) * self.sw
-        r = float(np.sqrt(f @ f))
+        r = float(np.sqrt(np.einsum("i,i->", f, f)))
         if self.proposed and not r < self.r_prev:
             fallback = self.g_prev
             self.rejected += 1
@@ -93,7 +96,7 @@ class Anderson:
             self.dG[slot] = g - self.g_prev
             self.count += 1
             k = min(self.count, self.window)
-            col = self.dF[:k] @ self.dF[slot]
+            col = np.einsum("ij,j->i", self.dF[:k], self.dF[slot])
             self.gram[slot, :k] = col
             self.gram[:k, slot] = col
         self.g_prev, self.f_prev, self.r_prev = g, f, r
@@ -102,7 +105,7 @@ class Anderson:
             self.proposed = False
             return g, r
         G = self.gram[:k, :k]
-        rhs = self.dF[:k] @ f
+        rhs = np.einsum("ij,j->i", self.dF[:k], f)
         lam = self.reg * max(float(np.trace(G)), 1e-300)
         try:
             gamma = np.linalg.solve(G + lam * np.eye(k), rhs)
@@ -110,4 +113,4 @@ class Anderson:
             self.proposed = False
             return g, r
         self.proposed = True
-        return g - gamma @ self.dG[:k], r
+        return g - np.einsum("i,ij->j", gamma, self.dG[:k]), r

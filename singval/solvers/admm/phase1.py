@@ -28,13 +28,14 @@ from numpy.typing import NDArray
 
 from singval.solvers.admm import kernels
 from singval.solvers.admm.extract import StructuredProblem
+from singval.solvers.admm.linsolve import FreeSolve
 from singval.solvers.admm.projections import (
     _hypograph_of_min,
     is_positive_definite,
     project_ball,
     project_sigma_max_epigraph,
 )
-from singval.solvers.admm.solver import AdmmOptions, AdmmSolver, _Factor
+from singval.solvers.admm.solver import AdmmOptions, AdmmSolver
 
 Array = NDArray[np.float64]
 
@@ -180,7 +181,7 @@ class AdmmPhase1(AdmmSolver):
     def _factorize(self) -> None:
         M = (self.rho * self.n_c * self.L).tocsr()
         self.M = M
-        self.factor = _Factor(M, self.free, self.d)
+        self.factor = FreeSolve(M, self.free, self.d, self.opt.linsolve)
         self._factor_rho = self.rho
 
     def _pinned_values(self, x: Array) -> Array:
