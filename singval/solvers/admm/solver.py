@@ -98,7 +98,7 @@ class AdmmOptions:
     eqc_max_iters: int = 400
     numba: bool = True
     linsolve: str = "auto"
-    anderson: int = 5
+    anderson: int = 10
 
 
 class AdmmSolver:
