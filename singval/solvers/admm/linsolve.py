@@ -57,7 +57,7 @@ class _SuperLU:
                             options={"SymmetricMode": True})
 
     def solve(self, B: Array) -> Array:
-        return self.lu.solve(B)
+        return np.asarray(self.lu.solve(B), dtype=np.float64)
 
 
 class _Cholespy:
@@ -86,7 +86,7 @@ def _same(A: sp.csr_matrix, B: sp.csr_matrix) -> bool:
     return diff.nnz == 0 or float(diff.max()) <= 1e-14 * float(abs(B).max())
 
 
-def _factor(A: sp.csc_matrix, method: str):
+def _factor(A: sp.csc_matrix, method: str) -> _SuperLU | _Cholespy | None:
     if A.shape[0] == 0:
         return None
     return _Cholespy(A) if method == "cholespy" else _SuperLU(A)
