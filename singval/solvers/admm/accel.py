@@ -93,6 +93,7 @@ class Anderson:
         if self.f_prev is not None:
             slot = self.count % self.window
             self.dF[slot] = f - self.f_prev
+            assert self.g_prev is not None
             self.dG[slot] = g - self.g_prev
             self.count += 1
             k = min(self.count, self.window)
