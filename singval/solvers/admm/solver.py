@@ -75,8 +75,10 @@ class AdmmOptions:
         Factorisation of the x-update matrix (:mod:`.linsolve`): ``"auto"`` (the fastest
         installed), ``"cholespy"`` or ``"superlu"``.
     anderson : int
-        Window of the safeguarded Anderson acceleration (:mod:`.accel`; 0: plain ADMM). Used for
-        bi/bsi/bcd without energy budgets.
+        Window of the safeguarded Anderson acceleration (:mod:`.accel`; 0: plain ADMM, the default). Used
+        for bi/bsi/bcd without energy budgets. Off by default: with window 10 an ADMM solve of the arap +
+        bcd(1.3) bar from rest anchors (tests/solvers/test_admm.py) reported ``infeasible_inaccurate`` at
+        loop iteration 1, so the loop stalled at objective 0.0339 where the plain ADMM reaches 0.02967.
     eqc_max_iters : int
         Iterations per solve for eqc. An eqc step needs no exact ``τ``: the caller certifies
         each map's distortion by SVD and lowers ``k`` to it; the ADMM state carries over to the
@@ -98,7 +100,7 @@ class AdmmOptions:
     eqc_max_iters: int = 400
     numba: bool = True
     linsolve: str = "auto"
-    anderson: int = 10
+    anderson: int = 0
 
 
 class AdmmSolver:
