@@ -71,7 +71,10 @@ def _plan(configs, solvers, presets, sweeps, sets, skip_missing):
     notes: list[str] = []
     try:
         solver_names = [s.upper() for s in parse_list(solvers, "solver name")]
-        if solver_names:
+        preset_names = parse_list(presets, "preset")
+        specs = plan_batch(configs, solvers=solver_names, presets=preset_names, sweeps=sweeps or [],
+                           overrides=sets or [], skip_missing=skip_missing, warn=notes)
+        if solver_names:  # after the configs: probing the solvers imports CVXPY (~1 s), bad configs answer first
             from singval.solvers import usable_solvers
 
             usable = usable_solvers()
@@ -79,9 +82,6 @@ def _plan(configs, solvers, presets, sweeps, sets, skip_missing):
             if bad:
                 _fail(f"--solvers: unknown or unusable solver {bad[0]!r}; installed and usable here: "
                       f"{', '.join(usable) or 'none'}")
-        preset_names = parse_list(presets, "preset")
-        specs = plan_batch(configs, solvers=solver_names, presets=preset_names, sweeps=sweeps or [],
-                           overrides=sets or [], skip_missing=skip_missing, warn=notes)
         check_solvers(specs)
     except ConfigError as exc:
         _fail(str(exc))
@@ -209,17 +209,16 @@ def compare(
     Columns: status, objective, relative objective difference to the best certified run, certified max
     distortion, bound, worst violation, flips, iterations, compile / solve / total time.
     """
-    from singval.runs.batch.compare import comparison_table
-
     if not solvers:
         from singval.config import load_config
         from singval.errors import ConfigError
-        from singval.solvers import usable_solvers
 
-        try:  # a bad config fails before the solvers are probed (which takes seconds)
+        try:  # a bad config fails before the solvers are probed (importing CVXPY and probing take seconds)
             load_config(config, overrides=set_ or [])
         except ConfigError as exc:
             _fail(str(exc))
+        from singval.solvers import usable_solvers
+
         solvers = [",".join(usable_solvers())]
     specs = _plan([config], solvers, presets or ["default"], [], set_, False)
     out = out or Path("runs") / "compare" / specs[0].name
@@ -241,6 +240,8 @@ def compare(
     if s.interrupted:
         _err().print("[bold red]interrupted[/]")
         raise typer.Exit(130)
+    from singval.runs.batch.compare import comparison_table
+
     title = f"{specs[0].name}: {len(rows)} run(s)" + (f", results in {db}" if db else "") + f", folders in {out}"
     _wide_console().print(comparison_table(rows, title=title))
     raise typer.Exit(s.exit_code)

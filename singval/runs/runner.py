@@ -22,10 +22,11 @@ from rich.console import Console
 from singval.config import RunConfigBase, config_dict, key_lines, load_config
 from singval.errors import ConfigError, InfeasibleError, SingvalError, SolverError
 from singval.names import RunStatus
-from singval.runs.apps import get_runner
 from singval.runs.folder import DISK_ERRNOS, StagedFolder, check_destination, output_error
-from singval.runs.outputs import write_failure_outputs, write_json
 from singval.runs.progress import Reporter
+
+# The app runners (singval.runs.apps) and the output writers (singval.runs.outputs) import the maths
+# (CVXPY, numpy, ~1 s): they are imported after the config is validated, so bad input answers at once.
 
 __all__ = [
     "BOUND_VIOLATED",
@@ -130,6 +131,8 @@ def prepare_inputs(config: str | Path, overrides: Iterable[str] = ()) -> tuple[R
     ConfigError
         Naming file, line and key.
     """
+    from singval.runs.apps import get_runner
+
     cfg = load_config(config, overrides=overrides)
     lines = key_lines(config)
     runner = get_runner(cfg.app)
@@ -200,6 +203,9 @@ def run_config(
         return loaded
     cfg, source, lines = loaded
     name = cfg.name or cfg.app
+    from singval.runs.apps import get_runner
+    from singval.runs.outputs import write_json
+
     try:
         runner = get_runner(cfg.app)
         if runner.check is not None:
@@ -300,6 +306,8 @@ def _outputs(runner: Any, result: Any, failure: tuple[RunStatus | None, str | No
         fields = runner.write(result, cfg, inputs, folder)
         status = fields.pop("status")
         return fields, status, _success_message(status, fields)
+    from singval.runs.outputs import write_failure_outputs
+
     status, error, extra_err = failure
     assert status is not None  # set by the except branch that caught the failure
     fields = write_failure_outputs(rows, cfg, folder, status)
