@@ -25,9 +25,6 @@ from singval.names import RunStatus
 from singval.runs.folder import DISK_ERRNOS, StagedFolder, check_destination, output_error
 from singval.runs.progress import Reporter
 
-# The app runners (singval.runs.apps) and the output writers (singval.runs.outputs) import the maths
-# (CVXPY, numpy, ~1 s): they are imported after the config is validated, so bad input answers at once.
-
 __all__ = [
     "BOUND_VIOLATED",
     "CERTIFIED",
@@ -84,6 +81,29 @@ class RunOutcome:
         return self.exit_code == 0
 
 
+# The app runners (singval.runs.apps) and the output writers (singval.runs.outputs) import the maths (CVXPY,
+# numpy: ~1 s); they are imported on first use, after the config is validated, so bad input answers at once.
+def get_runner(app: str) -> Any:
+    """The runner of ``app`` (:func:`singval.runs.apps.get_runner`)."""
+    from singval.runs.apps import get_runner as _get_runner
+
+    return _get_runner(app)
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """:func:`singval.runs.outputs.write_json`."""
+    from singval.runs.outputs import write_json as _write_json
+
+    _write_json(path, data)
+
+
+def write_failure_outputs(rows: list[dict[str, Any]], cfg: RunConfigBase, folder: Path, status: str) -> dict[str, Any]:
+    """:func:`singval.runs.outputs.write_failure_outputs`."""
+    from singval.runs.outputs import write_failure_outputs as _write_failure_outputs
+
+    return _write_failure_outputs(rows, cfg, folder, status)
+
+
 def default_out_dir(cfg: RunConfigBase) -> Path:
     """``runs/<name>`` under the working directory."""
     return Path("runs") / (cfg.name or cfg.app)
@@ -131,8 +151,6 @@ def prepare_inputs(config: str | Path, overrides: Iterable[str] = ()) -> tuple[R
     ConfigError
         Naming file, line and key.
     """
-    from singval.runs.apps import get_runner
-
     cfg = load_config(config, overrides=overrides)
     lines = key_lines(config)
     runner = get_runner(cfg.app)
@@ -203,9 +221,6 @@ def run_config(
         return loaded
     cfg, source, lines = loaded
     name = cfg.name or cfg.app
-    from singval.runs.apps import get_runner
-    from singval.runs.outputs import write_json
-
     try:
         runner = get_runner(cfg.app)
         if runner.check is not None:
@@ -306,8 +321,6 @@ def _outputs(runner: Any, result: Any, failure: tuple[RunStatus | None, str | No
         fields = runner.write(result, cfg, inputs, folder)
         status = fields.pop("status")
         return fields, status, _success_message(status, fields)
-    from singval.runs.outputs import write_failure_outputs
-
     status, error, extra_err = failure
     assert status is not None  # set by the except branch that caught the failure
     fields = write_failure_outputs(rows, cfg, folder, status)
