@@ -9,11 +9,14 @@ the reconstruction — in one pass without numpy temporaries, using every core.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 try:
     import numba as nb
 except ImportError:  # pragma: no cover - numba is a dependency; this keeps a broken install usable
-    nb = None
+    nb = None  # type: ignore[assignment]
+
+Array = NDArray[np.float64]
 
 __all__ = ["AVAILABLE", "PARALLEL_MIN_ELEMENTS", "project_sigma_max_epigraph3", "project_anchored_min3"]
 
@@ -26,7 +29,7 @@ AVAILABLE = nb is not None
 if AVAILABLE:
 
     @nb.njit(cache=True, inline="always")
-    def _jacobi3(a, v):
+    def _jacobi3(a: Array, v: Array) -> None:
         """Diagonalise the symmetric 3×3 ``a`` in place; eigenvectors into the columns of ``v``."""
         for i in range(3):
             for j in range(3):
@@ -62,7 +65,7 @@ if AVAILABLE:
                         v[k, q] = s * vkp + c * vkq
 
     @nb.njit(cache=True, inline="always")
-    def _pd3(s00, s01, s02, s11, s12, s22):
+    def _pd3(s00: float, s01: float, s02: float, s11: float, s12: float, s22: float) -> bool:
         if s00 <= 0.0:
             return False
         m2 = s00 * s11 - s01 * s01
@@ -72,7 +75,7 @@ if AVAILABLE:
         return det > 0.0
 
     @nb.njit(cache=True, inline="always")
-    def _order3_desc(l0, l1, l2, out):
+    def _order3_desc(l0: float, l1: float, l2: float, out: NDArray[np.int64]) -> None:
         """Indices of (l0, l1, l2) in descending order into ``out`` (no allocation)."""
         i0, i1, i2 = 0, 1, 2
         v0, v1, v2 = l0, l1, l2
@@ -89,7 +92,7 @@ if AVAILABLE:
         out[1] = i1
         out[2] = i2
 
-    def _sigma_max_body(Y, t, fixed_t):  # noqa: C901 (numba: the per-element loop body stays inline)
+    def _sigma_max_body(Y: Array, t: Array, fixed_t: bool) -> tuple[Array, Array]:  # noqa: C901 (numba: the per-element loop body stays inline)
         m = Y.shape[0]
         Z = Y.copy()
         tout = t.copy()
@@ -152,7 +155,7 @@ if AVAILABLE:
                         Z[j, a, b] = acc
         return Z, tout
 
-    def _anchored_min_body(Y, s, R, fixed_s):  # noqa: C901 (numba: the per-element loop body stays inline)
+    def _anchored_min_body(Y: Array, s: Array, R: Array, fixed_s: bool) -> tuple[Array, Array]:  # noqa: C901 (numba: the per-element loop body stays inline)
         m = Y.shape[0]
         Z = Y.copy()
         sout = s.copy()
@@ -219,13 +222,13 @@ if AVAILABLE:
     _anchored_min_ser = nb.njit(cache=True, parallel=False)(_anchored_min_body)
 
 
-def project_sigma_max_epigraph3(Y: np.ndarray, t: np.ndarray, fixed_t: bool) -> tuple[np.ndarray, np.ndarray]:
+def project_sigma_max_epigraph3(Y: Array, t: Array, fixed_t: bool) -> tuple[Array, Array]:
     """Projection onto ``{σmax(Z) <= t}`` for (m, 3, 3) stacks (see :func:`.projections.project_sigma_max_epigraph`)."""
     fn = _sigma_max_par if len(Y) >= PARALLEL_MIN_ELEMENTS else _sigma_max_ser
     return fn(Y, t, fixed_t)
 
 
-def project_anchored_min3(Y: np.ndarray, s: np.ndarray, R: np.ndarray, fixed_s: bool) -> tuple[np.ndarray, np.ndarray]:
+def project_anchored_min3(Y: Array, s: Array, R: Array, fixed_s: bool) -> tuple[Array, Array]:
     """Projection onto ``{λmin(sym(Rᵀ Z)) >= s}`` for (m, 3, 3) stacks.
 
     See :func:`.projections.project_anchored_min`.

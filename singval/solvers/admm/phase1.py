@@ -22,20 +22,16 @@ solve stops as soon as the map's own slack is zero.
 from __future__ import annotations
 
 import time
+from typing import Any, cast
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from singval.solvers.admm import kernels
 from singval.solvers.admm.extract import StructuredProblem
-from singval.solvers.admm.linsolve import FreeSolve
-from singval.solvers.admm.projections import (
-    _hypograph_of_min,
-    is_positive_definite,
-    project_ball,
-    project_sigma_max_epigraph,
-)
-from singval.solvers.admm.solver import AdmmOptions, AdmmSolver
+from singval.solvers.admm.loop import AdmmLoop, Run
+from singval.solvers.admm.options import AdmmOptions
+from singval.solvers.admm.projections import _hypograph_of_min, anchored_rebuild, anchored_split
 
 Array = NDArray[np.float64]
 
@@ -65,7 +61,7 @@ def _water_level(lam: Array, c: Array) -> Array:
     nxt = np.concatenate([lam[:, 1:], np.full((m, 1), np.inf)], axis=1)
     valid = (cand >= lam) & (cand <= nxt)
     first = np.argmax(valid, axis=1)
-    return cand[np.arange(m), first]
+    return cast(Array, cand[np.arange(m), first])
 
 
 def prox_slack_min(Y: Array, tau: Array, R: Array, c: Array, *,
@@ -97,14 +93,10 @@ def prox_slack_min(Y: Array, tau: Array, R: Array, c: Array, *,
     T : ndarray, shape (m,)
     xi : ndarray, shape (m,)
     """
-    d = Y.shape[-1]
-    B = np.swapaxes(R, 1, 2) @ Y
-    S = 0.5 * (B + np.swapaxes(B, 1, 2))
-    ok = is_positive_definite(S - tau[:, None, None] * np.eye(d))
+    B, S, idx = anchored_split(Y, tau, R)
     Z = Y.copy()
     T = tau.copy()
     xi = np.zeros(len(Y))
-    idx = np.flatnonzero(~ok)
     if idx.size == 0:
         return Z, T, xi
     lam, P = np.linalg.eigh(S[idx])
@@ -125,9 +117,7 @@ def prox_slack_min(Y: Array, tau: Array, R: Array, c: Array, *,
             _, u[plain] = _hypograph_of_min(lam[plain], ti[plain])
             t_new[plain] = u[plain]
     xi[idx] = np.maximum(t_new - u, 0.0)
-    lam_new = np.maximum(lam, u[:, None])
-    K = 0.5 * (B[idx] - np.swapaxes(B[idx], 1, 2))
-    Z[idx] = R[idx] @ (P @ (lam_new[:, :, None] * np.swapaxes(P, 1, 2)) + K)
+    anchored_rebuild(Z, R, B, idx, P, np.maximum(lam, u[:, None]))
     T[idx] = t_new
     return Z, T, xi
 
@@ -145,13 +135,15 @@ def map_slack(A: Array, R: Array, kind: str, k: float, t2_fixed: float | None = 
     else:
         smax = np.linalg.svd(A, compute_uv=False)[:, 0]
         t2 = smax / k if kind == "bcd" else np.full(len(A), smax.max() / k**2)
-    return np.maximum(t2 - lam_min, 0.0)
+    return cast(Array, np.maximum(t2 - lam_min, 0.0))
 
 
-class AdmmPhase1(AdmmSolver):
+class AdmmPhase1(AdmmLoop):
     """Phase-I ADMM on the structure of the main problem (energies dropped, slacks added).
 
-    Keeps its own copies, duals and ρ across phase-I iterations (re-anchorings), like the main solver.
+    Keeps its own copies, duals and ρ across phase-I iterations (re-anchorings), like the main solver;
+    the iteration is the main solver's (:class:`~.loop.AdmmLoop`) with the slack prox as the σmin copy's
+    z-update.
     """
 
     def __init__(self, problem: StructuredProblem, options: AdmmOptions | None = None,
@@ -166,6 +158,7 @@ class AdmmPhase1(AdmmSolver):
         # iterations on a 3.9k-tet bunny region. Phase-I uses the unweighted norm instead (the consensus
         # A = Z_c holds either way): one price c = 1/ρ for every slack, ρ fixed (no residual balancing).
         self.vol = self.w
+        self.ball_w = self.vol
         self.w = np.ones_like(self.w)
         self.w9 = np.ones_like(self.w9)
         self.L = (self.D.T @ self.D).tocsr()
@@ -177,12 +170,10 @@ class AdmmPhase1(AdmmSolver):
             self._fixed_parts = []
             self.free = np.arange(self.d, self.N)
         self.last_slack: Array | None = None
+        self._k_work = self.k
 
-    def _factorize(self) -> None:
-        M = (self.rho * self.n_c * self.L).tocsr()
-        self.M = M
-        self.factor = FreeSolve(M, self.free, self.d, self.opt.linsolve)
-        self._factor_rho = self.rho
+    def _system(self) -> sp.csr_matrix:
+        return (self.rho * self.n_c * self.L).tocsr()
 
     def _pinned_values(self, x: Array) -> Array:
         return self._fixed_values() if self._fixed_parts else x[self.fixed_cols].copy()
@@ -191,128 +182,45 @@ class AdmmPhase1(AdmmSolver):
         t2_fixed = (1.0 + self.opt.margin) ** 2 / k if self.kind == "bi" else None
         return map_slack(A, R, self.kind, k, t2_fixed)
 
-    def _project(self, A1, A2, s1, s2, R, c, use_kernels):
-        fixed = self.kind == "bi"
-        if use_kernels:
-            Z1, T1 = kernels.project_sigma_max_epigraph3(A1 + self.U1, s1 + self.u1, fixed)
-        else:
-            Z1, T1 = project_sigma_max_epigraph(A1 + self.U1, s1 + self.u1, fixed_t=fixed)
-        Z2, T2, xi = prox_slack_min(A2 + self.U2, s2 + self.u2, R, c, fixed_s=fixed)
-        return Z1, T1, Z2, T2, xi
+    def _project(self, run: Run, Y1: Array, s1: Array, Y2: Array, s2: Array) -> tuple[Array, Array, Array, Array]:
+        Z1, T1 = self._project_sigma_max(run, Y1, s1)
+        Z2, T2, _ = prox_slack_min(Y2, s2, run.R, 1.0 / (self.rho * self.w), fixed_s=run.fixed_bounds)
+        return Z1, T1, Z2, T2
 
-    def solve(self) -> dict:  # noqa: C901 - one ADMM loop, kept in one place like the main solver's
+    def _check(self, run: Run, it: int) -> bool:
+        """The map's own slack every :data:`SLACK_CHECK_EVERY` iterations, then the residual test."""
+        if it % SLACK_CHECK_EVERY == 0 or it >= run.max_iters:
+            slack = self._slack_of(run.A, run.R, self._k_work)
+            if not slack.any() and np.all(np.linalg.det(run.A) > 0):
+                return True  # the map itself is feasible: that is all phase-I is for
+        return super()._check(run, it)
+
+    def solve(self) -> dict[str, Any]:
         """Run phase-I ADMM for the current anchors; write ``x``; return stats (objective: total slack)."""
         t0 = time.perf_counter()
-        opt = self.opt
-        k_user = self.p.bound.k_value()
-        k_work = k_user * (1.0 - opt.margin)  # the main ADMM's bound
-        self.k = k_work * (1.0 - PHASE1_MARGIN)
-        xv = self.p.x.value
-        xv = self.fmap.V.ravel() if xv is None else np.asarray(xv, dtype=float)
-        if self.x is None or not np.array_equal(xv, self.x):
-            self._start(xv)
-        fixed_vals = self._pinned_values(self.x)
+        self._k_work = self.bound.k_value() * (1.0 - self.opt.margin)  # the main ADMM's bound
+        self.k = self._k_work * (1.0 - PHASE1_MARGIN)
+        x, fixed_vals = self._load_start()
         R = np.asarray(self.fmap.anchor.value, dtype=float)
-        x = self.x
-        x[self.fixed_cols] = fixed_vals
-        free = self.free
-        m, d, alpha = self.m, self.d, opt.alpha
-        budget = self.p.budgets[0][1] if self.p.budgets else None
-        use_kernels = kernels.AVAILABLE and d == 3 and opt.numba
-        fixed_bounds = self.kind == "bi"
-        status = "optimal_inaccurate"
-        r_pri = r_dual = np.inf
-        it = 0
-        A = (self.D @ x).reshape(m, d, d)
-        slack = self._slack_of(A, R, k_work)
+        A = (self.D @ x).reshape(self.m, self.d, self.d)
+        slack = self._slack_of(A, R, self._k_work)
         if not slack.any():
             self.last_slack = slack
             return self._stats(x, slack, "optimal", 0, t0, 0.0, 0.0)
-        Mfc_x = None
-        for it in range(1, self.max_iters + 1):
-            if self._factor_rho != self.rho or Mfc_x is None:
-                if self._factor_rho != self.rho:
-                    self._factorize()
-                Mfc_x = self.M[free][:, self.fixed_cols] @ fixed_vals
-            V = (self.Z1 - self.U1) + (self.Z2 - self.U2)
-            if self.Z3 is not None:
-                V = V + (self.Z3 - self.U3)
-            rhs = self.rho * (self.D.T @ (self.w9 * V.ravel()))
-            x[free] = self.factor.solve(rhs[free] - Mfc_x)
-            A = (self.D @ x).reshape(m, d, d)
-            if not fixed_bounds:
-                self.theta = self._theta_update(self.T1 - self.u1, self.T2 - self.u2)
-            t1, t2 = self._scalars(self.theta)
-            A1 = alpha * A + (1 - alpha) * self.Z1
-            A2 = alpha * A + (1 - alpha) * self.Z2
-            s1 = alpha * t1 + (1 - alpha) * self.T1
-            s2 = alpha * t2 + (1 - alpha) * self.T2
-            Z1_old, Z2_old = self.Z1, self.Z2
-            c = 1.0 / (self.rho * self.w)
-            self.Z1, self.T1, self.Z2, self.T2, _ = self._project(A1, A2, s1, s2, R, c, use_kernels)
-            if fixed_bounds:
-                self.T1, self.T2 = t1.copy(), t2.copy()
-            self.U1 += A1 - self.Z1
-            self.U2 += A2 - self.Z2
-            self.u1 += s1 - self.T1
-            self.u2 += s2 - self.T2
-            Z3_old = self.Z3
-            if self.Z3 is not None:
-                A3 = alpha * A + (1 - alpha) * self.Z3
-                self.Z3 = project_ball(A3 + self.U3, self.vol, budget)
-                self.U3 += A3 - self.Z3
-            if it % opt.check_every and it < self.max_iters:
-                continue
-            if it % SLACK_CHECK_EVERY == 0 or it >= self.max_iters:
-                slack = self._slack_of(A, R, k_work)
-                if not slack.any() and np.all(np.linalg.det(A) > 0):
-                    status = "optimal"  # the map itself is feasible: that is all phase-I is for
-                    break
-            dZ = (self.Z1 - Z1_old) + (self.Z2 - Z2_old)
-            Usum = self.U1 + self.U2
-            res = np.maximum(np.sqrt(np.sum((A - self.Z1) ** 2, axis=(1, 2))),
-                             np.sqrt(np.sum((A - self.Z2) ** 2, axis=(1, 2))))
-            res = np.maximum(res, np.maximum(np.abs(t1 - self.T1), np.abs(t2 - self.T2)))
-            if self.Z3 is not None:
-                res = np.maximum(res, np.sqrt(np.sum((A - self.Z3) ** 2, axis=(1, 2))))
-                dZ = dZ + (self.Z3 - Z3_old)
-                Usum = Usum + self.U3
-            scale = max(1.0, float(np.sqrt(np.max(np.sum(A * A, axis=(1, 2))))))
-            r_pri = float(res.max())
-            r_dual, dual_scale = self._dual_residual(x, np.zeros(self.N), dZ, Usum)
-            if it >= opt.min_iters and r_pri <= opt.eps_abs + opt.eps_rel * scale \
-                    and r_dual <= opt.eps_dual * dual_scale:
-                status = "optimal"
-                break
-            if self.adapt and it % self.adapt == 0:
-                self._balance(r_pri / scale, r_dual / dual_scale)
-        slack = self._slack_of(A, R, k_work)
+        run = self._new_run(x, fixed_vals, np.zeros(self.N), self.max_iters)
+        status, it = self._loop(run)
+        slack = self._slack_of(run.A, R, self._k_work)
         self.last_slack = slack
-        return self._stats(x, slack, status, it, t0, r_pri, r_dual)
-
-    def _balance(self, rel_p: float, rel_d: float) -> None:
-        """Residual balancing of ρ (the duals are rescaled; the factor is rebuilt on the next iteration)."""
-        factor = 0.0
-        if rel_p > self.opt.adapt_ratio * rel_d:
-            factor = 2.0
-        elif rel_d > self.opt.adapt_ratio * rel_p:
-            factor = 0.5
-        if factor:
-            self.rho *= factor
-            for U in (self.U1, self.U2, self.U3):
-                if U is not None:
-                    U /= factor
-            self.u1 /= factor
-            self.u2 /= factor
+        return self._stats(x, slack, status, it, t0, run.r_pri, run.r_dual)
 
     def _stats(self, x: Array, slack: Array, status: str, it: int, t0: float, r_pri: float,
-               r_dual: float) -> dict:
+               r_dual: float) -> dict[str, Any]:
         self.total_iterations += it
         self.x = x
         self.p.x.value = x.copy()
-        bound = self.p.bound
+        bound = self.bound
         if bound.scale is not None and self.theta is not None:
-            bound.scale.value = float(self.theta)
+            bound.scale.value = float(cast(float, self.theta))
         return {"status": status, "objective": float(slack.sum()), "iterations": it,
                 "time": time.perf_counter() - t0, "primal_residual": r_pri, "dual_residual": r_dual,
                 "rho": self.rho, "violating": int(np.count_nonzero(slack))}

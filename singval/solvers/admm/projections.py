@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-__all__ = ["project_sigma_max_epigraph", "project_anchored_min", "project_ball", "is_positive_definite"]
+__all__ = ["anchored_rebuild", "anchored_split", "is_positive_definite", "project_anchored_min", "project_ball",
+           "project_sigma_max_epigraph"]
 
 
 def _det3(S: Array) -> Array:
@@ -128,11 +129,7 @@ def project_anchored_min(Y: Array, s: Array, R: Array, *, fixed_s: bool = False)
     Z : ndarray, shape (m, d, d)
     s : ndarray, shape (m,)
     """
-    d = Y.shape[-1]
-    B = np.swapaxes(R, 1, 2) @ Y
-    S = 0.5 * (B + np.swapaxes(B, 1, 2))
-    ok = is_positive_definite(S - s[:, None, None] * np.eye(d))
-    idx = np.flatnonzero(~ok)
+    B, S, idx = anchored_split(Y, s, R)
     Z = Y.copy()
     s_out = s.copy()
     if idx.size == 0:
@@ -142,10 +139,30 @@ def project_anchored_min(Y: Array, s: Array, R: Array, *, fixed_s: bool = False)
         lam_new, s_new = np.maximum(lam, s[idx, None]), s[idx]
     else:
         lam_new, s_new = _hypograph_of_min(lam, s[idx])
-    K = 0.5 * (B[idx] - np.swapaxes(B[idx], 1, 2))
-    Z[idx] = R[idx] @ (P @ (lam_new[:, :, None] * np.swapaxes(P, 1, 2)) + K)
+    anchored_rebuild(Z, R, B, idx, P, lam_new)
     s_out[idx] = s_new
     return Z, s_out
+
+
+def anchored_split(Y: Array, s: Array, R: Array) -> tuple[Array, Array, NDArray[np.intp]]:
+    """``B = Rᵀ Y`` and ``S = sym(B)`` per element, and the elements with ``λmin(S) < s`` (to project).
+
+    Shapes: ``Y``, ``R`` (m, d, d), ``s`` (m,) → ``B``, ``S`` (m, d, d), indices (k,).
+    """
+    d = Y.shape[-1]
+    B = np.swapaxes(R, 1, 2) @ Y
+    S = 0.5 * (B + np.swapaxes(B, 1, 2))
+    ok = is_positive_definite(S - s[:, None, None] * np.eye(d))
+    return B, S, np.flatnonzero(~ok)
+
+
+def anchored_rebuild(Z: Array, R: Array, B: Array, idx: NDArray[np.intp], P: Array, lam_new: Array) -> None:
+    """``Z[idx] = R (P diag(λ') Pᵀ + skew(B))`` in place: the new symmetric part, the skew part kept.
+
+    ``P`` (k, d, d) are the eigenvectors of ``sym(B[idx])``, ``lam_new`` (k, d) the new eigenvalues.
+    """
+    K = 0.5 * (B[idx] - np.swapaxes(B[idx], 1, 2))
+    Z[idx] = R[idx] @ (P @ (lam_new[:, :, None] * np.swapaxes(P, 1, 2)) + K)
 
 
 def project_ball(Y: Array, w: Array, bound: float) -> Array:

@@ -1,0 +1,86 @@
+"""The bound families' scalars in SINGVAL_ADMM: ``(t1, t2)`` as a linear function of a few variables ``θ``.
+
+bcd: ``t1 = t, t2 = t/k`` per element (θ = t, shape (m,)); bi: constants ``k, (1 + margin)²/k`` (θ = None);
+bsi: ``t1 = k s, t2 = s/k`` with one global ``s`` (θ = s, a float); eqc: ``t1 = k t2 + τ`` (θ = (t2, τ)).
+The θ-update of the ADMM is the least-squares fit of ``(t1, t2)`` to given values, in closed form.
+"""
+
+from __future__ import annotations
+
+from typing import cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Theta", "bound_violation", "initial_theta", "scalars", "theta_update"]
+
+Array = NDArray[np.float64]
+
+#: θ of each kind: bcd an array (m,), bi None, bsi a float, eqc a pair (t2 (m,), τ)
+Theta = Array | float | tuple[Array, float] | None
+
+
+def scalars(kind: str, theta: Theta, k: float, m: int, margin: float) -> tuple[Array, Array]:
+    """``(t1, t2)``, each of shape (m,), from θ for the (working) bound ``k``."""
+    if kind == "bcd":
+        t = cast(Array, theta)
+        return t, t / k
+    if kind == "bi":
+        return np.full(m, k), np.full(m, (1.0 + margin) ** 2 / k)
+    if kind == "bsi":
+        s = cast(float, theta)
+        return np.full(m, k * s), np.full(m, s / k)
+    t2, tau = cast(tuple[Array, float], theta)
+    return k * t2 + tau, t2
+
+
+def theta_update(kind: str, v1: Array, v2: Array, k: float, w: Array, rho: float, c: float) -> Theta:
+    """θ minimising ``Σ_j w_j ((t1_j - v1_j)² + (t2_j - v2_j)²)`` (eqc: plus ``c τ`` at penalty ``ρ``).
+
+    Parameters
+    ----------
+    v1, v2 : ndarray, shape (m,)
+    w : ndarray, shape (m,)
+        The norm's weights (volumes).
+    c : float
+        eqc's coefficient of ``τ`` in the objective.
+    """
+    if kind == "bcd":
+        return (v1 + v2 / k) / (1.0 + 1.0 / k**2)
+    if kind == "bi":
+        return None
+    if kind == "bsi":
+        return max(float(np.sum(w * (k * v1 + v2 / k)) / np.sum(w * (k**2 + 1.0 / k**2))), 0.0)
+    tau = float(np.sum(w * (v1 - k * v2)) / np.sum(w) - c * (k**2 + 1) / (rho * np.sum(w)))
+    t2 = (k * (v1 - tau) + v2) / (k**2 + 1)
+    return (t2, tau)
+
+
+def initial_theta(kind: str, s: Array, k: float) -> Theta:
+    """θ at a map with singular values ``s`` (m, d), descending: the tightest scalars it meets."""
+    if kind == "bcd":
+        return s[:, 0].copy()
+    if kind == "bi":
+        return None
+    if kind == "bsi":
+        return float(np.sqrt(max(s[:, 0].max() * max(s[:, -1].min(), 1e-12), 1e-12)))
+    t2 = s[:, -1].copy()
+    return (t2, float(np.max(s[:, 0] - k * t2)))
+
+
+def bound_violation(kind: str, A: Array, k: float) -> float:
+    """Largest relative violation of the bound ``k`` (the user's, untightened) by the differentials ``A``.
+
+    ``A`` of shape (m, d, d); a flipped element is an infinite violation; eqc has no bound to violate.
+    """
+    if kind == "eqc":
+        return 0.0
+    s = np.linalg.svd(A, compute_uv=False)
+    if np.any(np.linalg.det(A) <= 0):
+        return np.inf
+    if kind == "bcd":
+        return float(np.max(s[:, 0] / s[:, -1]) / k - 1.0)
+    if kind == "bi":
+        return float(max(s[:, 0].max() / k - 1.0, 1.0 - s[:, -1].min() * k))
+    # bsi is certified with the best global scale s* = sqrt(max σmax · min σmin) (as the apps do)
+    return float(np.sqrt(s[:, 0].max() / max(s[:, -1].min(), 1e-300)) / k - 1.0)
