@@ -9,6 +9,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from cvxpy.expressions.leaf import Leaf
 from numpy.typing import NDArray
 
 from singval.apps.handles import Handle
@@ -17,7 +18,7 @@ from singval.iterate import IterationRecord
 from singval.maps import SimplicialMap
 from singval.metrics import Certificate, certify
 
-__all__ = ["stack_handles", "harmonic_like_solve", "bounds_for", "certify_map", "IterationLog"]
+__all__ = ["stack_handles", "harmonic_like_solve", "bounds_for", "value_of", "certify_map", "IterationLog"]
 
 
 def stack_handles(handles: Sequence[Handle], n: int, d: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -113,6 +114,17 @@ def bounds_for(constraints: Sequence[tuple[str, float]], A: NDArray[np.float64])
             raise SingvalError(f"Unknown constraint {name!r}; use bi, bsi or bcd.")
         out["orientation"] = True
     return out
+
+
+def value_of(leaf: Leaf) -> NDArray[np.float64]:
+    """The value of a CVXPY variable or parameter as a float array (its shape); an error if it has none.
+
+    A parameter has one from its construction and a variable from the first solve that returned, so a
+    missing value means the caller read it too early.
+    """
+    if leaf.value is None:
+        raise SingvalError(f"{leaf.name()} has no value yet (read before a solve set it).")
+    return np.asarray(leaf.value, dtype=float)
 
 
 def certify_map(fmap: SimplicialMap, constraints: Sequence[tuple[str, float]], rtol: float = 1e-4) -> Certificate:

@@ -17,6 +17,7 @@ from singval.constraints import bcd, bi, bsi, positions
 from singval.energies import ENERGIES, positional
 from singval.errors import BoundError, SingvalError
 from singval.iterate import solve
+from singval.iterate.phase1 import Phase1Mode
 from singval.maps import SimplicialMap
 from singval.names import Constraint, values
 from singval.options import CERTIFY, DEFORMATION, DEFORMATION_LOOP, SOLVER
@@ -111,7 +112,7 @@ def deform(
     max_iters: int = DEFORMATION_LOOP.max_iters,
     tol: float | None = DEFORMATION_LOOP.tol,
     preset: str = SOLVER.tolerance,
-    phase1: str = DEFORMATION_LOOP.phase1,
+    phase1: Phase1Mode = DEFORMATION_LOOP.phase1,
     rtol: float = CERTIFY.rtol,
     progress: Callable[[dict], None] | None = None,
     tolerance: str | None = None,

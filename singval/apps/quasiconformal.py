@@ -11,7 +11,7 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import ArrayLike
 
-from singval.apps.common import IterationLog, certify_map, harmonic_like_solve, stack_handles
+from singval.apps.common import IterationLog, certify_map, harmonic_like_solve, stack_handles, value_of
 from singval.apps.deformation import Init, initial_map
 from singval.apps.handles import Handle
 from singval.apps.result import BOUND_VIOLATED, CERTIFIED, MapResult
@@ -103,6 +103,8 @@ def extremal_quasiconformal(
     preset = resolve_preset(preset, tolerance, "extremal_quasiconformal")
     if not np.isfinite(k0) or k0 < 1:
         raise BoundError(f"eqc: k0 must be >= 1; got {k0}.")
+    if max_outer < 1:
+        raise BoundError(f"eqc: max_outer (the most k steps) must be >= 1; got {max_outer}.")
     V = np.asarray(V, dtype=float)
     T = np.asarray(T, dtype=np.int64)
     n, d = V.shape
@@ -130,13 +132,13 @@ def extremal_quasiconformal(
         # (with exact solves this is the paper's "tau < 0"; inexact first-order solves may
         # reach it with tau slightly off)
         log.stop_when = lambda row: row.get("phase") == "main" and row.get("flips", 1) == 0 \
-            and row.get("max_distortion", np.inf) < float(prob_eqc.k.value) * (1 - 1e-9)
+            and row.get("max_distortion", np.inf) < float(value_of(prob_eqc.k)) * (1 - 1e-9)
     for step in range(max_outer):
-        k = float(prob_eqc.k.value)
+        k = float(value_of(prob_eqc.k))
         log.fixed = {"k": k, "outer": step}
         res = solve(prob, solver=solver, max_iters=max_iters, tol=tol, preset=preset, callback=log,
                     solver_options=solver_options)
-        tau = float(prob_eqc.tau.value)
+        tau = float(value_of(prob_eqc.tau))
         tau_history.append(tau)
         cert = certify_map(fmap, [])
         cond = float(cert.distortion.max()) if cert.flips == 0 else np.inf
@@ -152,6 +154,8 @@ def extremal_quasiconformal(
         if k - cond <= k_tol:
             break
         prob_eqc.k.value = cond
+    # max_outer >= 1 (checked above), and the first step either raised or kept a certified map
+    assert res is not None and best_U is not None
     fmap.set(best_U, reanchor=False)
     cert = certify_map(fmap, [("bcd", best_k * (1 + 1e-12))], rtol=rtol)
     e_final = float(fmap.U.ravel() @ (fmap.dirichlet_hessian @ fmap.U.ravel()))

@@ -19,6 +19,7 @@ from singval.atoms.sigma_min import SigmaMin
 from singval.errors import InfeasibleError, SolverError
 from singval.iterate.driver import OK, Driver
 from singval.iterate.points import Point, restore, snapshot
+from singval.names import Phase1Mode as Phase1Name
 from singval.solvers.base import Session
 
 __all__ = ["Phase1", "Phase1Mode", "PHASE1_STALL_WINDOW", "PHASE1_STALL_DECREASE", "PHASE1_RESUMES",
@@ -26,7 +27,8 @@ __all__ = ["Phase1", "Phase1Mode", "PHASE1_STALL_WINDOW", "PHASE1_STALL_DECREASE
 
 log = logging.getLogger("singval")
 
-Phase1Mode = Literal["auto", "always", "never"]
+#: when phase-I runs: a :class:`singval.names.Phase1Mode` member or its plain string (config values are plain)
+Phase1Mode = Literal["auto", "always", "never"] | Phase1Name
 
 #: phase-I counts as stalled when its slack fell by less than this fraction over this many iterations
 #: (measured on the decimated bunny at k = 20: 0.0284 -> 0.0274 -> ... -> 0.0180 over 25 solves of a

@@ -1,5 +1,8 @@
 """Deformation and extremal quasiconformal apps on small meshes: certificates, paper facts, bad input."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,15 +12,8 @@ from singval.apps.quasiconformal import extremal_quasiconformal
 from singval.errors import BoundError, MeshError, SingvalError
 from singval.mesh import bar, cube, element_differentials, square
 
-
-def Rx(a):
-    a = np.radians(a)
-    return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
-
-
-def Ry(b):
-    b = np.radians(b)
-    return np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for the shared testkit
+from testkit import rx, ry  # noqa: E402
 
 
 def test_figure2_handle_transform_matches_setups_formula():
@@ -26,7 +22,7 @@ def test_figure2_handle_transform_matches_setups_formula():
     assert moved.size == 25
     R = rotation_matrix(3, [("x", -70), ("y", -45)])
     ours = rigid_targets(V[moved], rotation=R, center=[15, 3, 3], translation=[-15, 0, -2.5])
-    M = Rx(70) @ Ry(45)
+    M = rx(70) @ ry(45)
     c = np.floor((np.array([30, 5, 5]) + 1) / 2)
     ref = (M.T @ (V[moved] - c).T).T + c + np.array([30, 5, 5]) * [-0.5, 0, -0.5]
     np.testing.assert_allclose(ours, ref, atol=1e-12)
@@ -112,3 +108,19 @@ def test_bad_inputs_are_reported():
         select_vertices(V, indices=[0, 10_000])
     with pytest.raises(BoundError):
         extremal_quasiconformal(V, T, h, k0=0.5)
+    with pytest.raises(BoundError, match="max_outer"):
+        extremal_quasiconformal(V, T, h, max_outer=0)
+
+
+def test_value_of_reads_a_leaf_or_says_it_has_no_value():
+    import cvxpy as cp
+
+    from singval.apps.common import value_of
+
+    k = cp.Parameter(nonneg=True, value=2.5, name="k")
+    assert value_of(k) == 2.5 and value_of(k).dtype == np.float64
+    x = cp.Variable(3, name="x")
+    with pytest.raises(SingvalError, match="x has no value yet"):
+        value_of(x)
+    x.value = np.array([1, 2, 3])
+    np.testing.assert_array_equal(value_of(x), [1.0, 2.0, 3.0])

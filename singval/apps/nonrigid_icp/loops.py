@@ -31,6 +31,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
+from singval.apps.common import value_of
 from singval.apps.nonrigid_icp.correspondence import CorrespondenceOptions, find_correspondences, fit_blocks
 from singval.apps.nonrigid_icp.enclosing import Embedding
 from singval.apps.nonrigid_icp.fit import FitTerm
@@ -192,7 +193,7 @@ def bsi_loop(ws: Workspace, *, k_max: float, delta: float, n_iterations: int, in
                    solves=len(records), phase1=sum(r.phase == "phase1" for r in records),
                    solver_iterations=int(sum(r.solver_iterations or 0 for r in records)),
                    solve_time=float(sum(r.solve_time + r.compile_time + r.rewrite_time for r in records)),
-                   correspondence_time=t_corr, fit_energy=fit.value(fmap.x.value),
+                   correspondence_time=t_corr, fit_energy=fit.value(value_of(fmap.x)),
                    kept_forward=corr.stats["forward_kept"], kept_backward=corr.stats.get("backward_kept", 0),
                    bsi_scale=None if scale.s.value is None else float(scale.s.value),
                    last_step=main[-1].step if main else None)
@@ -204,7 +205,7 @@ def bsi_loop(ws: Workspace, *, k_max: float, delta: float, n_iterations: int, in
         if progress is not None:
             progress(row)
     out.U = fmap.U.copy()
-    out.k = float(k.value)
+    out.k = float(value_of(k))
     return out
 
 

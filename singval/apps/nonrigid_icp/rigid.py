@@ -71,20 +71,20 @@ def kabsch(P: ArrayLike, Q: ArrayLike, w: ArrayLike | None = None, *, scale: boo
     Q = np.asarray(Q, dtype=float)
     if P.shape != Q.shape or P.ndim != 2 or P.shape[1] != 3:
         raise ShapeError(f"kabsch needs two (p, 3) arrays of corresponding points; got {P.shape} and {Q.shape}.")
-    w = np.ones(len(P)) if w is None else np.asarray(w, dtype=float).ravel()
-    if w.shape != (len(P),) or np.any(w < 0) or w.sum() <= 0:
+    wt: NDArray[np.float64] = np.ones(len(P)) if w is None else np.asarray(w, dtype=float).ravel()
+    if wt.shape != (len(P),) or np.any(wt < 0) or wt.sum() <= 0:
         raise ShapeError(f"kabsch: weights must be ({len(P)},), nonnegative and not all zero.")
-    w = w / w.sum()
-    mp, mq = w @ P, w @ Q
+    wt = wt / wt.sum()
+    mp, mq = wt @ P, wt @ Q
     X, Y = P - mp, Q - mq
-    C = (Y * w[:, None]).T @ X
+    C = (Y * wt[:, None]).T @ X
     U, S, Vt = np.linalg.svd(C)
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt)) or 1.0])
     R = U @ D @ Vt
-    s = float(np.trace(np.diag(S) @ D) / max(w @ np.sum(X * X, axis=1), 1e-300)) if scale else 1.0
+    s = float(np.trace(np.diag(S) @ D) / max(wt @ np.sum(X * X, axis=1), 1e-300)) if scale else 1.0
     t = mq - s * R @ mp
     res = Q - (s * P @ R.T + t)
-    return Similarity(R, t, s, float(np.sqrt(w @ np.sum(res * res, axis=1))))
+    return Similarity(R, t, s, float(np.sqrt(wt @ np.sum(res * res, axis=1))))
 
 
 def rigid_icp(P: ArrayLike, target_V: NDArray, target_F: NDArray, init: Similarity | None = None, *,
@@ -118,15 +118,17 @@ def rigid_icp(P: ArrayLike, target_V: NDArray, target_F: NDArray, init: Similari
     """
     P = np.asarray(P, dtype=float)
     X = init if init is not None else Similarity.identity()
-    fn = face_normals(target_V, target_F) if source_normals is not None else None
+    # (source normals, target face normals) when pairs are filtered by angle
+    normals = None if source_normals is None else (source_normals, face_normals(target_V, target_F))
     prev = np.inf
     cos_max = np.cos(np.radians(max_angle))
     for _ in range(iters):
         Y = X.apply(P)
         cp = closest_points(Y, target_V, target_F)
         keep = np.ones(len(P), dtype=bool)
-        if fn is not None:
-            keep &= np.einsum("ij,ij->i", source_normals @ X.R.T, fn[cp.faces]) >= cos_max
+        if normals is not None:
+            src_n, fn = normals
+            keep &= np.einsum("ij,ij->i", src_n @ X.R.T, fn[cp.faces]) >= cos_max
         if keep.sum() < 4:
             keep[:] = True
         d = np.where(keep, cp.distance, np.inf)

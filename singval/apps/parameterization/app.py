@@ -36,6 +36,7 @@ from singval.constraints import bcd, fix_coordinates
 from singval.energies import dirichlet, distance_to
 from singval.errors import BoundError, InfeasibleError
 from singval.iterate import solve
+from singval.iterate.phase1 import Phase1Mode
 from singval.maps import SimplicialMap
 from singval.options import CERTIFY, PARAM, PARAM_LOOP, SOLVER
 from singval.solvers.presets import resolve_preset
@@ -76,7 +77,7 @@ def _boundary_check(U: NDArray, cb: CubeBoundary) -> dict:
 
 def _loop(fmap: SimplicialMap, objective: cp.Expression, cons: list, *, stage: str, log_rows: IterationLog,
           solver: str | None, max_iters: int, tol: float | None, preset: str, solver_options: dict | None,
-          phase1: str = "auto"):
+          phase1: Phase1Mode = "auto"):
     sub = IterationLog(fmap, log_rows.progress, stage=stage)
     prob = cp.Problem(cp.Minimize(objective), cons)
     try:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import time
+from typing import Any
 
 import cvxpy as cp
 import numpy as np
@@ -157,7 +158,7 @@ def repair(V: NDArray[np.float64], T: NDArray[np.int64], U: NDArray[np.float64],
     U = np.array(U, dtype=float)
     full = SimplicialMap(V, T)
     ladder = k_ladder(full.differentials(U), k, ladder_ratio, ladder_top)
-    info = {"rounds": 0, "region_tets": [], "solves": 0, "ladder": ladder, "stage_times": []}
+    info: dict[str, Any] = {"rounds": 0, "region_tets": [], "solves": 0, "ladder": ladder, "stage_times": []}
     if len(ladder) > 1:
         log.info("repair: bounds %s", ", ".join(f"{b:.4g}" for b in ladder))
     with ProgressBar(len(ladder), "phase-I ladder", unit="bound") as bar:  # a tqdm bar in Jupyter
@@ -237,7 +238,11 @@ def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tup
             log.info("repair (k %.4g): region of %d tets failed (%s); growing it", k, int(region.sum()), exc)
             r += 2
             continue
-        U = _merged(U, sub_verts, fmap)
+        merged = _merged(U, sub_verts, fmap)
+        if merged is None:  # a solve that returned leaves finite values, so this is a backend's bug
+            raise SolverError(f"repair (k {k:g}): the regional solve returned without finite vertex positions",
+                              solver=solver)
+        U = merged
         info["rounds"] += 1
     left = int(violating(full.differentials(U), k, margin).sum())
     if left == 0:

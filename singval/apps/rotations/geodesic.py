@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -76,6 +76,20 @@ class GeodesicSolution:
 
     def _repr_html_(self) -> str:
         return facts_html("singval GeodesicSolution", self.facts())
+
+
+@overload
+def geodesic(Ga: ArrayLike | Rotation, Gb: ArrayLike | Rotation, n_segments: int = ..., *, solver: str | None = ...,
+             batch: Literal["auto", "joint", "loop"] = ..., return_result: Literal[False] = ...,
+             **loop_options: Any) -> Array | Rotation: ...
+@overload
+def geodesic(Ga: ArrayLike | Rotation, Gb: ArrayLike | Rotation, n_segments: int = ..., *, solver: str | None = ...,
+             batch: Literal["auto", "joint", "loop"] = ..., return_result: Literal[True],
+             **loop_options: Any) -> GeodesicSolution: ...
+@overload
+def geodesic(Ga: ArrayLike | Rotation, Gb: ArrayLike | Rotation, n_segments: int = ..., *, solver: str | None = ...,
+             batch: Literal["auto", "joint", "loop"] = ..., return_result: bool,
+             **loop_options: Any) -> Array | Rotation | GeodesicSolution: ...
 
 
 def geodesic(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -208,6 +208,22 @@ def _start(init: Any, Ra: Any, wa: Any, active: Any, k: int, n: int, atol: float
         return mean0, start
     raise ShapeError(f"init must be 'paper', a rotation (3, 3) or chains ({k}, {n + 1}, 3, 3); "
                      f"got shape {I0.shape}.")
+
+
+@overload
+def karcher_mean(rotations: ArrayLike | Rotation, weights: ArrayLike | None = ..., *, n_links: int | None = ...,
+                 solver: str | None = ..., init: Literal["paper"] | ArrayLike = ...,
+                 return_result: Literal[False] = ..., atol: float = ..., tol_deg: float = ...,
+                 **loop_options: Any) -> Array | Rotation: ...
+@overload
+def karcher_mean(rotations: ArrayLike | Rotation, weights: ArrayLike | None = ..., *, n_links: int | None = ...,
+                 solver: str | None = ..., init: Literal["paper"] | ArrayLike = ..., return_result: Literal[True],
+                 atol: float = ..., tol_deg: float = ..., **loop_options: Any) -> KarcherSolution: ...
+@overload
+def karcher_mean(rotations: ArrayLike | Rotation, weights: ArrayLike | None = ..., *, n_links: int | None = ...,
+                 solver: str | None = ..., init: Literal["paper"] | ArrayLike = ..., return_result: bool,
+                 atol: float = ..., tol_deg: float = ...,
+                 **loop_options: Any) -> Array | Rotation | KarcherSolution: ...
 
 
 def karcher_mean(
