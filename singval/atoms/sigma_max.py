@@ -4,29 +4,22 @@ from __future__ import annotations
 
 import cvxpy as cp
 import numpy as np
-from cvxpy.atoms.atom import Atom
 
 from singval.atoms._bounds import check_bound
-from singval.errors import ShapeError
+from singval.atoms._stack import MatrixStackAtom, check_square_stack
 
-__all__ = ["SigmaMax", "sigma_max"]
-
-
-def check_square_stack(expr: cp.Expression, atom: str) -> None:
-    """Raise :class:`ShapeError` unless ``expr`` has shape ``(d, d)`` or ``(m, d, d)``."""
-    shape = tuple(expr.shape)
-    if len(shape) not in (2, 3) or shape[-1] != shape[-2] or shape[-1] == 0:
-        raise ShapeError(
-            f"{atom} needs a square matrix expression of shape (d, d) or a stack (m, d, d); got shape {shape}."
-        )
+__all__ = ["SigmaMax", "sigma_max", "check_square_stack"]
 
 
-class SigmaMax(Atom):
+class SigmaMax(MatrixStackAtom):
     """Largest singular value, convex. Shape ``()`` for ``(d, d)`` input, ``(m,)`` for ``(m, d, d)``.
 
     Singval's solve rewrites it into the LMI ``[[t I, A], [Aᵀ, t I]] ⪰ 0``
     (one batched PSD constraint for a stack) with an epigraph variable ``t``.
     """
+
+    CONVEX = True
+    SIGN = (True, False)  # nonnegative
 
     def __init__(self, A: cp.Expression) -> None:
         super().__init__(A)
@@ -38,27 +31,6 @@ class SigmaMax(Atom):
     def numeric(self, values: list[np.ndarray]) -> np.ndarray:
         A = np.asarray(values[0], dtype=float)
         return np.linalg.svd(A, compute_uv=False)[..., 0]
-
-    def shape_from_args(self) -> tuple[int, ...]:
-        return tuple(self.args[0].shape[:-2])
-
-    def sign_from_args(self) -> tuple[bool, bool]:
-        return (True, False)
-
-    def is_atom_convex(self) -> bool:
-        return True
-
-    def is_atom_concave(self) -> bool:
-        return False
-
-    def is_incr(self, idx: int) -> bool:
-        return False
-
-    def is_decr(self, idx: int) -> bool:
-        return False
-
-    def _grad(self, values: list[np.ndarray]) -> list[None]:
-        return [None]
 
     def __le__(self, other: object) -> cp.constraints.Inequality:
         check_bound(other, "sigma_max", "<=")

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import cvxpy as cp
 import numpy as np
-from cvxpy.atoms.atom import Atom
 from numpy.typing import ArrayLike
 
 from singval.atoms._bounds import check_bound
+from singval.atoms._stack import MatrixStackAtom, check_square_stack
 from singval.atoms.anchor import Anchor
-from singval.atoms.sigma_max import check_square_stack
 from singval.errors import ShapeError
 
 __all__ = ["SigmaMin", "sigma_min", "anchored_minorant"]
@@ -34,7 +33,7 @@ def anchored_minorant(A: ArrayLike, R: ArrayLike) -> np.ndarray:
     return np.linalg.eigvalsh(0.5 * (B + np.swapaxes(B, -1, -2)))[..., 0]
 
 
-class SigmaMin(Atom):
+class SigmaMin(MatrixStackAtom):
     """Anchored minorant of the smallest singular value, concave.
 
     ``SigmaMin(A, R)`` is ``λmin(sym(Rᵀ A))`` for the current value of the
@@ -42,6 +41,9 @@ class SigmaMin(Atom):
     maximal convex subset of ``{σmin(A) ≥ γ, det A ≥ 0}``. Singval's solve
     re-anchors ``R`` to the polar rotation of ``A`` after every solve.
     """
+
+    CONVEX = False
+    SIGN = (False, False)  # either sign
 
     def __init__(self, A: cp.Expression, anchor: Anchor) -> None:
         self.anchor = anchor
@@ -65,27 +67,6 @@ class SigmaMin(Atom):
         R = self.anchor.value
         assert R is not None  # an Anchor always holds rotations (its value setter refuses None)
         return anchored_minorant(values[0], R)
-
-    def shape_from_args(self) -> tuple[int, ...]:
-        return tuple(self.args[0].shape[:-2])
-
-    def sign_from_args(self) -> tuple[bool, bool]:
-        return (False, False)
-
-    def is_atom_convex(self) -> bool:
-        return False
-
-    def is_atom_concave(self) -> bool:
-        return True
-
-    def is_incr(self, idx: int) -> bool:
-        return False
-
-    def is_decr(self, idx: int) -> bool:
-        return False
-
-    def _grad(self, values: list[np.ndarray]) -> list[None]:
-        return [None]
 
     def __ge__(self, other: object) -> cp.constraints.Inequality:
         check_bound(other, "sigma_min", ">=")

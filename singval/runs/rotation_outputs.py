@@ -68,8 +68,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-CERTIFIED = RunStatus.CERTIFIED
-BOUND_VIOLATED = RunStatus.BOUND_VIOLATED
 CONVENTIONS = {
     "quaternion": "[x, y, z, w], scalar last (scipy), w >= 0",
     "rotvec": "axis * angle, radians",
@@ -182,7 +180,7 @@ def _status_and_notes(checks: dict, results: Sequence[tuple[str, Any]]) -> tuple
                          f"solves{' (' + r.message + ')' if r.message else ''}")
     for n in notes:
         log.warning(n)
-    return (CERTIFIED if all(ch["ok"] for ch in checks.values()) else BOUND_VIOLATED), notes
+    return (RunStatus.CERTIFIED if all(ch["ok"] for ch in checks.values()) else RunStatus.BOUND_VIOLATED), notes
 
 
 def _picture(fn, *args, **kwargs) -> str | None:

@@ -18,6 +18,7 @@ import numpy as np
 from singval.errors import SolverError
 from singval.lowering.rewrite import Rewriter
 from singval.solvers.base import Backend, Capabilities, Session, StepInfo
+from singval.solvers.cvxpy_solve import solve_compiled, step_info
 
 __all__ = ["CvxpyBackend", "CvxpySession", "sdp_capable_cvxpy_solvers"]
 
@@ -137,30 +138,10 @@ class CvxpySession(Session):
         except cp.error.SolverError as exc:  # pragma: no cover - depends on the installed solver
             raise SolverError(f"{self.solver} cannot take this problem: {exc}", solver=self.solver) from exc
         t2 = time.perf_counter()
-        prob._solver_cache = self._caches[phase1]
-        try:
-            raw = chain.solve_via_data(prob, data, warm_start=self.warm_start, verbose=self.verbose,
-                                       solver_opts=self.options)
-            t3 = time.perf_counter()
-            with warnings.catch_warnings():
-                # "Solution may be inaccurate": the status says so, and the loop reports it
-                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                prob.unpack_results(raw, chain, inverse)
-        except cp.error.SolverError as exc:
-            raise SolverError(f"{self.solver} failed: {exc}", solver=self.solver, status=str(exc)) from exc
-        stats = prob.solver_stats
-        value = prob.value
-        scale = self.rewriter.objective_scale
-        return StepInfo(
-            status=str(prob.status),
-            objective=float(value) / scale if value is not None and np.isfinite(value) else float("nan"),
-            rewrite_time=t1 - t0,
-            compile_time=t2 - t1,
-            solve_time=t3 - t2,
-            solver_time=getattr(stats, "solve_time", None),
-            setup_time=getattr(stats, "setup_time", None),
-            iterations=getattr(stats, "num_iters", None),
-        )
+        t3 = solve_compiled(prob, data, chain, inverse, self.solver, self.options, self._caches[phase1],
+                            warm_start=self.warm_start, verbose=self.verbose)
+        return step_info(prob, self.rewriter.objective_scale, rewrite_time=t1 - t0, compile_time=t2 - t1,
+                         solve_time=t3 - t2)
 
 
 #: LMI margin of a first-order solve in units of its eps (max of eps_abs, eps_rel). Measured on the bcd

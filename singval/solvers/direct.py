@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import copy
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -40,6 +39,7 @@ from singval.atoms.sigma_min import SigmaMin
 from singval.errors import SolverError
 from singval.lowering.rewrite import Rewriter
 from singval.solvers.base import Session, StepInfo
+from singval.solvers.cvxpy_solve import solve_compiled, step_info
 
 __all__ = ["DIRECT_MAX_ANCHORS", "DirectSession", "direct_supported"]
 
@@ -302,27 +302,7 @@ class DirectSession(Session):
             return self._fallback.solve(phase1=phase1)
         data = comp.data_for_anchors()
         t2 = time.perf_counter()
-        prob = comp.problem
-        prob._solver_cache = self._caches[phase1]
-        try:
-            raw = comp.chain.solve_via_data(prob, data, warm_start=self.warm_start, verbose=self.verbose,
-                                            solver_opts=self.options)
-            t3 = time.perf_counter()
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                prob.unpack_results(raw, comp.chain, comp.inverse)
-        except cp.error.SolverError as exc:
-            raise SolverError(f"{self.solver} failed: {exc}", solver=self.solver, status=str(exc)) from exc
-        stats = prob.solver_stats
-        value = prob.value
-        scale = self.rewriter.objective_scale
-        return StepInfo(
-            status=str(prob.status),
-            objective=float(value) / scale if value is not None and np.isfinite(value) else float("nan"),
-            compile_time=t2 - t0,
-            solve_time=t3 - t2,
-            solver_time=getattr(stats, "solve_time", None),
-            setup_time=getattr(stats, "setup_time", None),
-            iterations=getattr(stats, "num_iters", None),
-            extra={"direct": True},
-        )
+        t3 = solve_compiled(comp.problem, data, comp.chain, comp.inverse, self.solver, self.options,
+                            self._caches[phase1], warm_start=self.warm_start, verbose=self.verbose)
+        return step_info(comp.problem, self.rewriter.objective_scale, compile_time=t2 - t0, solve_time=t3 - t2,
+                         extra={"direct": True})

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
@@ -21,6 +20,9 @@ BAR = ROOT / "configs" / "bar_arap_bcd.yaml"
 SQUARE = ROOT / "configs" / "square_eqc_2d.yaml"
 TINY = ["--set", "mesh.counts=[5,2,2]", "--set", "loop.max_iters=3"]
 FAULT_CHILD = Path(__file__).with_name("fault_child.py")
+sys.path.insert(0, str(ROOT / "tests"))  # for the shared testkit
+from testkit import db_rows as rows  # noqa: E402,F401  (the batch tests import these from here)
+from testkit import exclusive_lock  # noqa: E402,F401
 
 
 def cli(*args: str):
@@ -84,15 +86,6 @@ def group_gone(pgid: int) -> bool:
         if int(fields[2]) == pgid and fields[0] not in ("Z", "X"):
             return False
     return True
-
-
-def rows(db: Path) -> list[dict]:
-    con = sqlite3.connect(db)
-    con.row_factory = sqlite3.Row
-    try:
-        return [dict(r) for r in con.execute("SELECT * FROM runs ORDER BY run_key")]
-    finally:
-        con.close()
 
 
 FAULT_VARS = ("SINGVAL_BATCH_CHILD", "SINGVAL_FAULT_MODE", "SINGVAL_FAULT_WHEN", "SINGVAL_FAULT_MARK")

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import socket
-import sqlite3
 import sys
 import threading
 
 import pytest
 
-from .conftest import BAR, ROOT, TINY, cli
+from .conftest import BAR, ROOT, TINY, cli, exclusive_lock
 
 
 def _one_error_line(r) -> str:
@@ -41,14 +40,9 @@ def test_missing_sweep_key_names_key_and_config(tmp_path):
 def test_locked_database(tmp_path):
     db = tmp_path / "r.sqlite"
     assert cli("batch", BAR, *TINY, "--db", db, "--dry-run").exit_code == 0  # creates the store
-    holder = sqlite3.connect(db, isolation_level=None)
-    holder.execute("BEGIN EXCLUSIVE")
-    try:
+    with exclusive_lock(db):
         line = _one_error_line(cli("batch", BAR, *TINY, "--db", db, "--db-timeout", "0.5", "--out", tmp_path / "o"))
         assert "locked by another process (waited 0.5 s)" in line and str(db) in line
-    finally:
-        holder.execute("ROLLBACK")
-        holder.close()
 
 
 def test_unreadable_database(tmp_path):

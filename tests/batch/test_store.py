@@ -9,6 +9,8 @@ import pytest
 
 from singval.runs.batch.store import SCHEMA_VERSION, ResultStore, StoreError
 
+from .conftest import exclusive_lock
+
 
 def _row(key="k1", status="certified", **kw):
     return {"run_key": key, "problem_key": "p", "config_hash": "c", "status": status, "config_json": {"a": 1}, **kw}
@@ -54,15 +56,10 @@ def test_locked_database_fails_fast(tmp_path):
     ResultStore(db).close()
     with ResultStore(db, timeout=0.3) as st:  # the option is what SQLite waits for a lock
         assert st.conn.execute("PRAGMA busy_timeout").fetchone()[0] == 300
-    holder = sqlite3.connect(db, isolation_level=None)
-    holder.execute("BEGIN EXCLUSIVE")
-    try:
+    with exclusive_lock(db):
         # a bound derived from the option, generous for a loaded machine: it fails only if the wait never ends
         exc = _in_thread(lambda: ResultStore(db, timeout=0.3), bound=0.3 * 1000)
         assert isinstance(exc, StoreError) and "locked by another process (waited 0.3 s)" in str(exc), exc
-    finally:
-        holder.execute("ROLLBACK")
-        holder.close()
 
 
 def test_unreadable_databases(tmp_path):

@@ -12,20 +12,10 @@ from typer.testing import CliRunner
 from singval.cli import app, main
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))  # for the shared testkit
+from testkit import tiny_deformation  # noqa: E402
 
-TINY = """\
-app: deformation
-mesh: {generate: bar, counts: [3, 2, 2]}
-handles:
-  - {name: fixed, box: {max: [1, null, null]}}
-  - name: moved
-    box: {min: [3, null, null]}
-    transform: {rotate: [[x, 30]]}
-energy: arap
-constraints: [{type: bcd, k: 2}]
-init: aaap
-loop: {max_iters: 3}
-"""
+TINY = tiny_deformation(counts="3, 2, 2", moved_from=3, angle=30, k=2, max_iters=3)
 
 
 def cli(*args: str):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-import textwrap
+import sys
 from pathlib import Path
 
 import pytest
@@ -18,6 +18,11 @@ from singval.config import (
     parse_override,
 )
 from singval.errors import ConfigError
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for the shared testkit
+from testkit import check_error_at  # noqa: E402
+from testkit import config_error as error_of  # noqa: E402
+from testkit import write_config as write  # noqa: E402
 
 CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs").glob("*.yaml"))
 
@@ -38,21 +43,6 @@ constraints:
   - {type: bcd, k: 2}
 init: aaap
 """
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> Path:
-    p = tmp_path / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
-def error_of(path: Path, overrides=()) -> str:
-    with pytest.raises(ConfigError) as info:
-        load_config(path, overrides=overrides)
-    msg = str(info.value)
-    assert "\n" not in msg, "config errors are one line"
-    assert "Traceback" not in msg
-    return msg
 
 
 def test_good_config_resolves_defaults(tmp_path):
@@ -83,10 +73,7 @@ def test_good_config_resolves_defaults(tmp_path):
 def test_bad_yaml_names_file_key_and_line(tmp_path, old, new, key, line, words):
     assert old in GOOD
     p = write(tmp_path, GOOD.replace(old, new, 1))
-    msg = error_of(p)
-    assert msg.startswith(f"{p}:{line}: {key}: "), msg
-    for w in words:
-        assert w in msg, msg
+    check_error_at(p, error_of(p), line, key, words)
 
 
 def test_missing_mesh_file_names_the_resolved_path(tmp_path):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import textwrap
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +17,11 @@ from singval.config.models import (
     RotationGeodesicConfig,
     RotationSpec,
 )
-from singval.errors import ConfigError
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for the shared testkit
+from testkit import check_error_at  # noqa: E402
+from testkit import config_error as error_of  # noqa: E402
+from testkit import write_config as write  # noqa: E402
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 ROTATION_CONFIGS = ["rotation_geodesic.yaml", "karcher_mean.yaml", "rotation_explore.yaml"]
@@ -51,20 +55,6 @@ corners:
   - {euler: {seq: xyz, angles: [60, 10, 70], degrees: true}}
 shape: [3, 4]
 """
-
-
-def write(tmp_path: Path, text: str, name: str = "cfg.yaml") -> Path:
-    p = tmp_path / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
-def error_of(path: Path, overrides=()) -> str:
-    with pytest.raises(ConfigError) as info:
-        load_config(path, overrides=overrides)
-    msg = str(info.value)
-    assert "\n" not in msg and "Traceback" not in msg
-    return msg
 
 
 @pytest.mark.parametrize("name", ROTATION_CONFIGS)
@@ -137,10 +127,7 @@ def test_resolved_config_uses_from_and_round_trips(tmp_path):
 def test_bad_rotation_specs_name_key_and_line(tmp_path, text, old, new, key, line, words):
     assert old in text
     p = write(tmp_path, text.replace(old, new, 1))
-    msg = error_of(p)
-    assert msg.startswith(f"{p}:{line}: {key}: "), msg
-    for w in words:
-        assert w in msg, msg
+    check_error_at(p, error_of(p), line, key, words)
 
 
 def test_geodesic_needs_both_ends_or_pairs(tmp_path):

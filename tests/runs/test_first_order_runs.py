@@ -3,25 +3,17 @@
 from __future__ import annotations
 
 import json
+import sys
 import textwrap
+from pathlib import Path
 
 from singval.runs import run_config
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for the shared testkit
+from testkit import tiny_deformation  # noqa: E402
+
 # SCS capped at 3 iterations per solve (and 12 in its tighter redo) cannot bring the bent bar under bcd(1.3)
-CAPPED_SCS = """\
-app: deformation
-mesh: {generate: bar, counts: [4, 2, 2]}
-handles:
-  - {name: fixed, box: {max: [1, null, null]}}
-  - name: moved
-    box: {min: [4, null, null]}
-    transform: {rotate: [[x, 45]]}
-energy: arap
-constraints: [{type: bcd, k: 1.3}]
-init: aaap
-loop: {max_iters: 8}
-solver: {name: SCS, options: {max_iters: 3}}
-"""
+CAPPED_SCS = tiny_deformation() + "solver: {name: SCS, options: {max_iters: 3}}\n"
 
 
 def test_an_unreachable_bound_with_scs_is_bound_violated_exit_3(tmp_path):

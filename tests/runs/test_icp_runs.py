@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import textwrap
 from pathlib import Path
 
@@ -17,6 +18,9 @@ from typer.testing import CliRunner
 from singval.config import load_config
 from singval.runs import apps as run_apps
 from singval.runs import run_config
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for the shared testkit
+from testkit import check_certified_folder, check_invalid_run  # noqa: E402
 
 pv = pytest.importorskip("pyvista")
 meshio = pytest.importorskip("meshio")
@@ -51,10 +55,7 @@ def distances(P: np.ndarray, V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 def test_sphere_run_certifies_and_writes_the_folder(run):
     o, res = run
-    assert o.status == "certified" and o.exit_code == 0, o.message
-    assert {p.name for p in o.out_dir.iterdir()} >= FILES
-    assert not [p for p in o.out_dir.parent.iterdir() if ".partial-" in p.name]
-    assert res["status"] == "certified" and res["app"] == "nonrigid_icp" and res["exit_code"] == 0
+    check_certified_folder(o, res, "nonrigid_icp", FILES)
     assert res["pictures"] == {"registration": "ok", "sequence": "ok"} and res["notes"] == []
     assert res["solver"]["name"] == "SINGVAL_ADMM" and res["config"]["deformation"]["seed"] == 9
     f = res["facts"]
@@ -205,10 +206,7 @@ GOOD = "app: nonrigid_icp\nsource: sphere\ndeformation: {kind: random, seed: 1}\
 ])
 def test_bad_input_is_one_clear_line_and_writes_nothing(tmp_path, text, where, expected):
     p = write(tmp_path, text)
-    o = run_config(p, out=tmp_path / "o", quiet=True)
-    assert o.exit_code == 2 and o.status == "invalid" and o.out_dir is None
-    assert o.message.startswith(f"{p}:{where}: ") and expected in o.message, o.message
-    assert sorted(q.name for q in tmp_path.iterdir()) == ["i.yaml"]
+    check_invalid_run(p, where, expected)
 
 
 def test_validate_every_new_config():

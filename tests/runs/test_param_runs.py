@@ -18,6 +18,9 @@ from singval.config import load_config
 from singval.runs import apps as run_apps
 from singval.runs import run_config
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for the shared testkit
+from testkit import check_certified_folder, check_invalid_run  # noqa: E402
+
 pytest.importorskip("pytetwild")
 meshio = pytest.importorskip("meshio")
 
@@ -56,10 +59,7 @@ def differentials(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> np.ndarray:
 
 def test_sphere_run_certifies_and_writes_the_folder(run):
     o, res = run
-    assert o.status == "certified" and o.exit_code == 0, o.message
-    assert {p.name for p in o.out_dir.iterdir()} >= FILES
-    assert not [p for p in o.out_dir.parent.iterdir() if ".partial-" in p.name]
-    assert res["status"] == "certified" and res["app"] == "parameterization" and res["exit_code"] == 0
+    check_certified_folder(o, res, "parameterization", FILES)
     assert res["files"] == ["result.json", "run.log", "mesh.vtu", "convergence.png", "distortion_hist.png",
                             "figure3.png"] and res["picture"] == "ok"
     assert res["config"]["surface"] == "sphere" and res["config"]["loop"]["phase1_solver"] == "CLARABEL"
@@ -154,10 +154,7 @@ GOOD = "app: parameterization\nsurface: sphere\nedge_length_fac: 0.2\nk: 8\n"
 ])
 def test_bad_input_is_one_clear_line_and_writes_nothing(tmp_path, text, where, expected):
     p = write(tmp_path, text)
-    o = run_config(p, out=tmp_path / "o", quiet=True)
-    assert o.exit_code == 2 and o.status == "invalid" and o.out_dir is None
-    assert o.message.startswith(f"{p}:{where}: ") and expected in o.message, o.message
-    assert sorted(q.name for q in tmp_path.iterdir()) == ["p.yaml"]
+    check_invalid_run(p, where, expected)
     r = CliRunner().invoke(__import__("singval.cli", fromlist=["app"]).app, ["validate", "--inputs", str(p)])
     assert r.exit_code == 2 and expected.split(":")[0] in r.output
 

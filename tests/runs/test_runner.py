@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import textwrap
 from pathlib import Path
 
@@ -15,19 +16,10 @@ from singval.runs import apps as run_apps
 from singval.runs import run_config
 from singval.runs.setup import build_handles, select_corners
 
-TINY = """\
-app: deformation
-mesh: {generate: bar, counts: [4, 2, 2]}
-handles:
-  - {name: fixed, box: {max: [1, null, null]}}
-  - name: moved
-    box: {min: [4, null, null]}
-    transform: {rotate: [[x, 45]]}
-energy: arap
-constraints: [{type: bcd, k: 1.3}]
-init: aaap
-loop: {max_iters: 8}
-"""
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for the shared testkit
+from testkit import rx, ry, tiny_deformation  # noqa: E402
+
+TINY = tiny_deformation()
 
 # the moved end pulled 3 units away: a bi(1.0001) bound (near-isometry) cannot hold
 IMPOSSIBLE = TINY.replace("transform: {rotate: [[x, 45]]}", "transform: {translate: [3, 0, 0]}").replace(
@@ -263,22 +255,12 @@ def test_bad_input_writes_nothing(tmp_path):
 # -------------------------------------------------------------------------------------------- setup
 
 
-def _rx(a):
-    a = np.radians(a)
-    return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
-
-
-def _ry(b):
-    b = np.radians(b)
-    return np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
-
-
 def test_figure2_handle_targets_follow_the_setup():
     """p' = M^T (p - c) + c + [-15, 0, -2.5], M = Rx(70) Ry(45), c = [15, 3, 3] (paper/setups.md)."""
     from singval.apps.handles import rotation_matrix
     from singval.runs.setup import build_mesh
 
-    M = _rx(70) @ _ry(45)
+    M = rx(70) @ ry(45)
     np.testing.assert_allclose(rotation_matrix(3, [("x", -70), ("y", -45)]), M.T, atol=1e-12)
     cfg = load_config(Path(__file__).resolve().parents[2] / "configs" / "bar_arap_bcd.yaml",
                       ["mesh.counts=[30,5,5]"])

@@ -3,7 +3,7 @@ and run folders every test reads."""
 
 from __future__ import annotations
 
-import sqlite3
+import sys
 from pathlib import Path
 
 import pytest
@@ -12,6 +12,9 @@ from typer.testing import CliRunner
 from singval.cli import app
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))  # for the shared testkit
+from testkit import db_rows  # noqa: E402,F401  (the view tests import it from here)
+
 BAR = ROOT / "configs" / "bar_arap_bcd.yaml"
 SMALL = ["--set", "mesh.counts=[8,3,3]", "--set", "loop.max_iters=4"]
 
@@ -24,16 +27,6 @@ def bar_batch(tmp_path_factory) -> Path:
                                  "--workers", "2", "--quiet"])
     assert r.exit_code == 0, r.output
     return out
-
-
-def db_rows(db: Path) -> list[dict]:
-    """The runs table read with plain sqlite3 (independent of singval's store)."""
-    con = sqlite3.connect(db)
-    con.row_factory = sqlite3.Row
-    try:
-        return [dict(r) for r in con.execute("SELECT * FROM runs ORDER BY run_key")]
-    finally:
-        con.close()
 
 
 @pytest.fixture(scope="session")
