@@ -21,9 +21,9 @@ __all__ = ["Registration", "face_distortion", "render_registration", "render_seq
 
 
 class Registration(Protocol):
-    """What the pictures read of a registration (:class:`~singval.apps.nonrigid_icp.api.IcpResult` has it).
+    """What the pictures read of a registration (:class:`~singval.apps.nonrigid_icp.result.IcpResult` has it).
 
-    A protocol rather than an import of ``api``, which imports this module for ``IcpResult.render``.
+    A protocol rather than an import of ``result``, which imports this module for ``IcpResult.render``.
     """
 
     method: str

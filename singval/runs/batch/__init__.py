@@ -3,9 +3,10 @@
 - :mod:`~singval.runs.batch.plan`: the cartesian product and the run identity keys;
 - :mod:`~singval.runs.batch.store`: the SQLite results store (WAL, versioned schema);
 - :mod:`~singval.runs.batch.executors`: ``local`` (a process per run) and ``dask`` executors;
+- :mod:`~singval.runs.batch.process`: one run in its own child process (start, poll, stop, kill);
 - :mod:`~singval.runs.batch.engine`: the resumable loop;
 - :mod:`~singval.runs.batch.compare`: one config over solvers and presets, as a table;
-- :mod:`~singval.runs.batch.report`: the Markdown/HTML report with plots.
+- :mod:`~singval.runs.batch.report`: the Markdown/HTML report with plots (``report_plots``, ``report_markup``).
 """
 
 from singval.runs.batch.engine import BatchSummary, describe_plan, run_batch

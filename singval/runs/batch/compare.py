@@ -6,26 +6,20 @@ are kept and reused next time; without one a temporary store is used.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any, cast
 
 from rich.console import JustifyMethod
 from rich.table import Table
 
+from singval.runs.batch.cells import number_text
 from singval.runs.batch.stats import SOLVED, relative_difference
 
 __all__ = ["comparison_rows", "comparison_table"]
 
 
 def _f(v: Any, spec: str) -> str:
-    if v is None:
-        return "-"
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return str(v)
-    return format(x, spec) if math.isfinite(x) else "-"
+    return number_text(v, spec, missing="-")
 
 
 def comparison_rows(rows: Sequence[dict]) -> list[dict]:

@@ -28,8 +28,8 @@ from typing import Any, cast
 from singval.errors import OutputError
 from singval.progressbar import progress_enabled
 from singval.runs.batch import claims
-from singval.runs.batch.executors import INTERRUPTED, Task
 from singval.runs.batch.plan import RunSpec, _canonical
+from singval.runs.batch.process import INTERRUPTED, Task
 from singval.runs.batch.progress import NotebookBatchProgress
 from singval.runs.batch.store import COLUMNS, FAILED, ResultStore
 from singval.runs.signals import stop_on_signals
