@@ -28,6 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from singval.solvers.admm import phase1_kernels
 from singval.solvers.admm.extract import StructuredProblem
 from singval.solvers.admm.loop import AdmmLoop, Run
 from singval.solvers.admm.options import AdmmOptions
@@ -184,7 +185,8 @@ class AdmmPhase1(AdmmLoop):
 
     def _project(self, run: Run, Y1: Array, s1: Array, Y2: Array, s2: Array) -> tuple[Array, Array, Array, Array]:
         Z1, T1 = self._project_sigma_max(run, Y1, s1)
-        Z2, T2, _ = prox_slack_min(Y2, s2, run.R, 1.0 / (self.rho * self.w), fixed_s=run.fixed_bounds)
+        slack_step = phase1_kernels.prox_slack_min3 if run.use_kernels else prox_slack_min
+        Z2, T2, _ = slack_step(Y2, s2, run.R, 1.0 / (self.rho * self.w), fixed_s=run.fixed_bounds)
         return Z1, T1, Z2, T2
 
     def _check(self, run: Run, it: int) -> bool:
