@@ -86,6 +86,11 @@ class ParamSample(StrEnum):
     BUNNY = "bunny"
     COW = "cow"
     SPHERE = "sphere"
+    FROG_LIVER = "frog-liver"
+    FROG_HEART = "frog-heart"
+    FROG_KIDNEY = "frog-kidney"
+    FROG_BRAIN = "frog-brain"
+    FROG_LUNG = "frog-lung"
 
 
 class IcpSource(StrEnum):

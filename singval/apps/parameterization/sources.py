@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from singval.apps.parameterization.organs import ORGANS, organ_surface
 from singval.errors import MeshError
 
 __all__ = [
@@ -38,6 +39,7 @@ SAMPLES: dict[str, tuple[str, str, str]] = {
     "bunny": ("pymeshlab", "tests/sample_meshes/bunny.obj", "Stanford bunny (pymeshlab sample, 28,088 vertices)"),
     "airplane": ("pymeshlab", "tests/sample_meshes/airplane.obj", "airplane (pymeshlab sample, 7,017 vertices)"),
     "sphere": ("pyvista", "examples/sphere.ply", "sphere (pyvista bundled example, 422 vertices)"),
+    **{name: ("pyvista", "examples/frog_tissues.vti", desc) for name, (_, desc) in ORGANS.items()},
 }
 
 
@@ -131,8 +133,8 @@ def load_source(source: str | os.PathLike | tuple[NDArray, NDArray], name: str |
             if not path.exists() and not path.suffix:
                 raise MeshError(f"{text!r} is neither a sample mesh nor a file; use one of "
                                 f"{', '.join(sorted(SAMPLES))} or a surface file path (.obj/.off/.ply/.stl).")
-        V, F = load_surface(path)
-        origin = str(path)
+        V, F = organ_surface(path, ORGANS[text][0]) if text in ORGANS else load_surface(path)
+        origin = str(path) + (f" (label {ORGANS[text][0]})" if text in ORGANS else "")
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     if F.ndim != 2 or F.shape[1] != 3 or V.ndim != 2 or V.shape[1] != 3:
