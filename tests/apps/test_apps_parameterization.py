@@ -337,3 +337,22 @@ def test_when_every_tet_mesh_changes_genus_the_error_says_what_was_tried(ball_su
         prepare(ball_surface, edge_length_fac=EDGE, cache_dir=str(tmp_path))
     assert len(calls) == 4
     assert calls[2]["epsilon"] == pytest.approx(0.5e-3) and calls[3]["edge_length_fac"] < EDGE
+
+
+def test_frog_organ_samples_are_closed_genus0_surfaces():
+    """An organ of pyvista's bundled frog segmentation: every edge in two triangles, one piece, and Euler
+    characteristic V - E + F = 2 (counted here, not by singval.mesh)."""
+    import scipy.sparse as sps
+    from scipy.sparse.csgraph import connected_components
+
+    src = load_source("frog-brain")
+    assert "frog_tissues.vti" in src.origin and "label 2" in src.origin
+    F = src.F
+    E, counts = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0, return_counts=True)
+    assert np.all(counts == 2)
+    n = len(src.V)
+    adj = sps.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n))
+    assert connected_components(adj, directed=False)[0] == 1
+    assert n - len(E) + len(F) == 2
+    ext = src.V.max(axis=0) - src.V.min(axis=0)
+    assert np.all(ext > 10)  # physical units (voxel spacing 1, 1, 1.5): a frog brain of tens of voxels
