@@ -356,3 +356,23 @@ def test_frog_organ_samples_are_closed_genus0_surfaces():
     assert n - len(E) + len(F) == 2
     ext = src.V.max(axis=0) - src.V.min(axis=0)
     assert np.all(ext > 10)  # physical units (voxel spacing 1, 1, 1.5): a frog brain of tens of voxels
+
+
+def test_a_start_that_needs_phase1_at_k5_is_repaired_and_certified(ball_surface, cache, prepared):
+    """k = 5 on the recorded ball: the starting map breaks the bound, so phase-I must repair it first. This k
+    failed with the cube layout's former snap of 0.15 (phase-I stalled at total slack 0.050 after 572 s,
+    measured); with LAYOUT_SNAP = 0.3 fewer slivers are cut at the cube's edges and it succeeds."""
+    from singval.apps.parameterization.cube import LAYOUT_SNAP
+
+    k = 5.0
+    assert LAYOUT_SNAP == 0.3
+    assert np.max(_distortion(element_differentials(prepared.V, prepared.T, prepared.U_harmonic))) > k
+    res = parameterize(ball_surface, edge_length_fac=EDGE, k=k, solver="SINGVAL_ADMM", cache_dir=cache)
+    e = res.extra
+    assert e["phase1_solves"] >= 1 and res.status == "certified"
+    A = element_differentials(res.V, res.T, res.U)
+    assert np.all(np.linalg.det(A) > 0)
+    assert np.max(_distortion(A)) <= k * (1 + 1e-4)
+    assert e["f_our"] < e["f_init"]
+    verts, axes, vals = prepared.boundary.constraints()
+    np.testing.assert_allclose(res.U[verts, axes], vals, atol=1e-7)

@@ -38,6 +38,11 @@ _POP = np.array([bin(i).count("1") for i in range(64)], dtype=np.int64)
 _TOL = 1e-9
 
 
+#: Crossings of a cube edge closer than this edge fraction to an endpoint move the endpoint instead of splitting
+#: (a split that close leaves slivers); 0.3, not 0.15, by measurement (docs/architecture.md, starting maps).
+LAYOUT_SNAP = 0.3
+
+
 def face_normals() -> NDArray[np.float64]:
     """Outward unit normals of the 6 faces, shape (6, 3), in :data:`FACE_NAMES` order."""
     N = np.zeros((6, 3))
@@ -338,7 +343,7 @@ def _untangle_faces(F: NDArray[np.int64], labels: NDArray[np.int64], mask: NDArr
 
 
 def build_cube_boundary(V: NDArray[np.float64], T: NDArray[np.int64], S: NDArray[np.float64], *,
-                        snap: float = 0.15) -> tuple[NDArray[np.float64], NDArray[np.int64], CubeBoundary]:
+                        snap: float = LAYOUT_SNAP) -> tuple[NDArray[np.float64], NDArray[np.int64], CubeBoundary]:
     """Lay the boundary of a tet mesh on the cube (module docstring) and refine the mesh for it.
 
     Parameters

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from singval.apps.common import harmonic_like_solve
 from singval.apps.parameterization.cube import (
+    LAYOUT_SNAP,
     CubeBoundary,
     build_cube_boundary,
     sphere_to_cube,
@@ -126,7 +127,7 @@ TET_ATTEMPTS: tuple[tuple[int, float, float], ...] = ((0, 1.0, 1.0), (1, 1.0, 1.
 
 
 def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, balance_steps: int, *,
-                     cache: bool, cache_dir: str | None) -> tuple[tuple, dict[str, float]]:
+                     cache: bool, cache_dir: str | None, snap: float = LAYOUT_SNAP) -> tuple[tuple, dict[str, float]]:
     """Tet mesh, normalisation, sphere and cube layout; another fTetWild mesh when one is rejected.
 
     A mesh is rejected when its boundary is not genus 0 (fTetWild closed a near-contact into a tunnel) or
@@ -158,7 +159,7 @@ def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, 
             V = V @ P.T  # rest shape in the principal frame: the cube is axis-aligned in it
             times["sphere"] = time.perf_counter() - t1
             t2 = time.perf_counter()
-            V, T, cb = build_cube_boundary(V, T, S)
+            V, T, cb = build_cube_boundary(V, T, S, snap=snap)
             times["cube_layout"] = time.perf_counter() - t2
         except MeshError as exc:
             times["tetrahedralize"] = times.get("tetrahedralize", 0.0) + time.perf_counter() - t0
