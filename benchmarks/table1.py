@@ -50,11 +50,27 @@ MODELS: dict[str, dict] = {
     "bunny-s": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
                     tetwild_options={"epsilon": 0.005, "coarsen": True}, k=40.0),
     "bunny": dict(source="bunny", edge_length_fac=0.05, k=20.0),
+    # the same 40k-tet resolution from the surface decimated to 15k of its 56k triangles: fTetWild on the full
+    # surface had not finished after 22 min (4 CPU-min) at load 9-14, nor after 60 min at load 22-26
+    "bunny-40k": dict(source="bunny", max_faces=15000, edge_length_fac=0.05, tetwild_options={"epsilon": 0.002},
+                      k=20.0),
     # bone: k = 20 stalls in phase-I, k = 40 makes Clarabel fail numerically there; k = 60 completes
     "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=60.0),
     # cow.obj: fTetWild's boundary has genus 1 at edge 0.05 and 0.035 (a tunnel), so it cannot map to a cube
     "cow": dict(source="cow", edge_length_fac=0.05, k=10.0),
     "airplane": dict(source="airplane", edge_length_fac=0.05, k=20.0),
+    # organs of pyvista's bundled frog segmentation (singval/apps/parameterization/organs.py), surfaces
+    # decimated to 10k triangles; edge lengths chosen for 25k (heart, brain, lung) and 40k+ tets (kidney, liver)
+    "frog-heart": dict(source="frog-heart", max_faces=10000, edge_length_fac=0.028,
+                       tetwild_options={"epsilon": 0.002}, k=20.0),
+    "frog-kidney": dict(source="frog-kidney", max_faces=10000, edge_length_fac=0.0175,
+                        tetwild_options={"epsilon": 0.002}, k=20.0),
+    "frog-brain": dict(source="frog-brain", max_faces=10000, edge_length_fac=0.026,
+                       tetwild_options={"epsilon": 0.002}, k=20.0),
+    "frog-lung": dict(source="frog-lung", max_faces=10000, edge_length_fac=0.031,
+                      tetwild_options={"epsilon": 0.002}, k=20.0),
+    "frog-liver": dict(source="frog-liver", max_faces=10000, edge_length_fac=0.0175,
+                       tetwild_options={"epsilon": 0.002}, k=20.0),
 }
 
 #: the models that complete on this machine (full bunny: phase-I too slow, cow: genus 1 after fTetWild)
