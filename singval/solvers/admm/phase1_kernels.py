@@ -11,8 +11,11 @@ builds about ten (m, 3, 3) temporaries and a batched ``eigh`` per call.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from singval.solvers.admm import kernels
+
+Array = NDArray[np.float64]
 
 __all__ = ["AVAILABLE", "prox_slack_min3"]
 
@@ -26,7 +29,7 @@ if AVAILABLE:
     _order3_desc = kernels._order3_desc
 
     @nb.njit(cache=True, inline="always")
-    def _level(ls, tj, cj, fixed_s):
+    def _level(ls: Array, tj: float, cj: float, fixed_s: bool) -> tuple[float, float]:
         """(u, T) for ascending eigenvalues ``ls`` (3,), bound ``tj`` and slack price ``cj``."""
         top = tj if fixed_s else tj - cj
         need = 0.0
@@ -57,7 +60,8 @@ if AVAILABLE:
                 break
         return u, u
 
-    def _prox_body(Y, tau, R, c, fixed_s):  # noqa: C901 (numba: the per-element loop body stays inline)
+    def _prox_body(Y: Array, tau: Array, R: Array, c: Array, fixed_s: bool  # noqa: C901 (numba: one inline body)
+                   ) -> tuple[Array, Array, Array]:
         m = Y.shape[0]
         Z = Y.copy()
         T = tau.copy()
@@ -113,8 +117,7 @@ if AVAILABLE:
     _prox_ser = nb.njit(cache=True, parallel=False)(_prox_body)
 
 
-def prox_slack_min3(Y: np.ndarray, tau: np.ndarray, R: np.ndarray, c: np.ndarray, *,
-                    fixed_s: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def prox_slack_min3(Y: Array, tau: Array, R: Array, c: Array, *, fixed_s: bool = False) -> tuple[Array, Array, Array]:
     """:func:`~singval.solvers.admm.phase1.prox_slack_min` for (m, 3, 3) stacks, compiled.
 
     Parameters
