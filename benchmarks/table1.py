@@ -50,9 +50,10 @@ MODELS: dict[str, dict] = {
     "bunny-s": dict(source="bunny", max_faces=8000, edge_length_fac=0.1,
                     tetwild_options={"epsilon": 0.005, "coarsen": True}, k=40.0),
     "bunny": dict(source="bunny", edge_length_fac=0.05, k=20.0),
-    # the same 40k-tet resolution from the surface decimated to 15k of its 56k triangles: fTetWild on the full
-    # surface had not finished after 22 min (4 CPU-min) at load 9-14, nor after 60 min at load 22-26
-    "bunny-40k": dict(source="bunny", max_faces=15000, edge_length_fac=0.05, tetwild_options={"epsilon": 0.002},
+    # ~40k tets from the surface decimated to 15k of its 56k triangles: fTetWild on the full surface had not
+    # finished after 22 min (4 CPU-min) at load 9-14, nor after 60 min at load 22-26; at edge 0.05 this gave
+    # 18,912 tets (the wider envelope), hence 0.038
+    "bunny-40k": dict(source="bunny", max_faces=15000, edge_length_fac=0.038, tetwild_options={"epsilon": 0.002},
                       k=20.0),
     # bone: k = 20 stalls in phase-I, k = 40 makes Clarabel fail numerically there; k = 60 completes
     "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=60.0),
