@@ -6,12 +6,14 @@ first imported: at once if it already is, else by a one-shot import hook (:func:
 
 from __future__ import annotations
 
-import importlib.abc
-import importlib.machinery
 import sys
 from collections.abc import Sequence
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # importlib.abc costs ~20 ms at start-up; the hook only needs the protocol's methods
+    from importlib.abc import Loader
+    from importlib.machinery import ModuleSpec
 
 __all__ = ["register", "register_when_imported", "solve_method"]
 
@@ -38,13 +40,13 @@ def register(cvxpy: ModuleType) -> None:
     cvxpy.Problem.register_solve("singval", solve_method)
 
 
-class _Loader(importlib.abc.Loader):
+class _Loader:
     """Wraps CVXPY's own loader: runs it, then registers the method."""
 
-    def __init__(self, inner: importlib.abc.Loader) -> None:
+    def __init__(self, inner: Loader) -> None:
         self._inner = inner
 
-    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
+    def create_module(self, spec: ModuleSpec) -> ModuleType | None:
         return self._inner.create_module(spec)
 
     def exec_module(self, module: ModuleType) -> None:
@@ -55,11 +57,11 @@ class _Loader(importlib.abc.Loader):
         register(module)
 
 
-class _Hook(importlib.abc.MetaPathFinder):
+class _Hook:
     """Finds nothing itself: on ``cvxpy``'s import it wraps the real finder's loader, then leaves ``sys.meta_path``."""
 
     def find_spec(self, fullname: str, path: Sequence[str] | None, target: ModuleType | None = None,
-                  ) -> importlib.machinery.ModuleSpec | None:
+                  ) -> ModuleSpec | None:
         if fullname != "cvxpy":
             return None
         if self in sys.meta_path:
@@ -69,7 +71,7 @@ class _Hook(importlib.abc.MetaPathFinder):
             spec = find(fullname, path, target) if find is not None else None
             if spec is not None:
                 if spec.loader is not None:
-                    spec.loader = _Loader(spec.loader)
+                    spec.loader = _Loader(spec.loader)  # type: ignore[assignment]  # a Loader by protocol
                 return spec
         return None
 
