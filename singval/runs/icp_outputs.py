@@ -24,7 +24,7 @@ import numpy as np
 from singval.apps.result import BOUND_VIOLATED, CERTIFIED
 from singval.config.models import NonrigidIcpConfig
 from singval.runs.outputs import history_totals
-from singval.viz.colors import color_range
+from singval.viz.colors import field_color_range
 
 __all__ = ["isometric_facts", "plot_icp_convergence", "write_icp_outputs"]
 
@@ -190,7 +190,8 @@ def write_icp_outputs(res, cfg: NonrigidIcpConfig, inputs: Any, folder: Path) ->
     _write_sequence(res, folder / "sequence.npz")
 
     name = cfg.name or cfg.app
-    clim = color_range(iso["per_element"], k, floor=1.0)  # shared by both pictures, so their colours compare
+    # shared by both pictures, so their colours compare
+    clim = field_color_range("isometric_distortion", iso["per_element"], k)
     pics = {
         "registration": _picture("registration.png", res.render, folder / "registration.png", clim=clim),
         "sequence": _picture("sequence.png", res.render_sequence, folder / "sequence.png",

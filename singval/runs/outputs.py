@@ -128,16 +128,17 @@ def _pad3(X: np.ndarray) -> np.ndarray:
 def _render(U: np.ndarray, T: np.ndarray, dist: np.ndarray, path: Path, title: str,
             bound: float | None = None) -> str | None:
     """render.png; returns None or why it could not be made (a run does not fail for a picture)."""
-    from singval.viz import RenderError, render_mesh
+    from singval.viz import RenderError, color_range, field_color_range, render_mesh
 
     fin = dist[np.isfinite(dist)]
-    scalars, name, floor = dist, "distortion", 1.0
+    scalars, name, clim = dist, "distortion", field_color_range("distortion", dist, bound)  # as in singval view
     if fin.size and fin.max() > 10 * max(fin.min(), 1.0):
         with np.errstate(divide="ignore"):
-            scalars, name, floor = np.log10(dist), "log10 dist", 0.0
+            scalars, name = np.log10(dist), "log10 dist"
         bound = None if bound is None else float(np.log10(bound))
+        clim = color_range(scalars, bound, floor=0.0)
     try:
-        render_mesh(U, T, path, cell_scalars=scalars, scalar_name=name, title=title, bound=bound, floor=floor)
+        render_mesh(U, T, path, cell_scalars=scalars, scalar_name=name, title=title, bound=bound, clim=clim)
     except (RenderError, RuntimeError, OSError) as exc:
         log.warning("render.png not written: %s", exc)
         return f"{type(exc).__name__}: {exc}"

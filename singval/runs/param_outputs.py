@@ -20,7 +20,7 @@ import numpy as np
 from singval.apps.result import BOUND_VIOLATED, CERTIFIED, MapResult
 from singval.config.models import ParameterizationConfig
 from singval.runs.outputs import certificate_of, history_totals
-from singval.viz.colors import color_range
+from singval.viz.colors import field_color_range
 
 __all__ = ["boundary_facts", "render_figure3", "write_param_outputs"]
 
@@ -142,7 +142,7 @@ def write_param_outputs(result: MapResult, cfg: ParameterizationConfig, inputs: 
     if cfg.color_by == "dirichlet":
         scalars, sname, clim, mark = dens, "Dirichlet ||A||²", None, None
     else:
-        scalars, sname, clim, mark = dist, "distortion", color_range(dist, k, floor=1.0), k
+        scalars, sname, clim, mark = dist, "distortion", field_color_range("distortion", dist, k), k
     picture = _figure(V, T, U, scalars, folder / "figure3.png", name=name, scalar_name=sname, clim=clim,
                       bound=mark)
 

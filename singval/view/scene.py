@@ -1,6 +1,7 @@
 """The 3-D scene of a run: its deformed mesh (and the rest mesh beside it or instead), coloured by one
-cell field on a range that holds both the data and the certified bound; for ICP the registered source
-at one step of the sequence and the target surface.
+cell field on the range of the run's pictures (:func:`singval.viz.colors.field_color_range`: the data, and
+the certified bound when it is near); for ICP the registered source at one step of the sequence and the
+target surface.
 
 One pyvista plotter serves the web page (:mod:`singval.view.page`), the exported HTML file and the
 notebook view; only the surfaces are sent (a tet mesh's boundary, with the owning tets' values).
@@ -14,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from singval.view.runfolder import RunView, field_bound
+from singval.viz.colors import bound_annotation, field_color_range
 
-__all__ = ["CMAP", "SHOW_MODES", "SceneOptions", "Surfaces", "colour_range", "draw", "gradient_css", "quiet_vtk",
+__all__ = ["CMAP", "SHOW_MODES", "SceneOptions", "Surfaces", "draw", "field_range", "gradient_css", "quiet_vtk",
            "surfaces"]
 
 CMAP = "viridis"
@@ -87,27 +89,6 @@ def surfaces(run: RunView) -> Surfaces:
     return Surfaces(deformed=surf, rest=rest, offset=offset)
 
 
-def colour_range(values: np.ndarray, bound: float | None) -> tuple[float, float]:
-    """``(lo, hi)`` holding every finite value and the bound (a constant field gets a unit-width range).
-
-    Parameters
-    ----------
-    values : ndarray, shape (m,)
-    bound : float or None
-    """
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
-    pts = list(v[[int(np.argmin(v)), int(np.argmax(v))]]) if v.size else []
-    if bound is not None and np.isfinite(bound):
-        pts.append(float(bound))
-    if not pts:
-        return 0.0, 1.0
-    lo, hi = float(min(pts)), float(max(pts))
-    if hi - lo <= 1e-12 * max(1.0, abs(hi)):
-        lo, hi = lo - 0.5, hi + 0.5
-    return lo, hi
-
-
 def gradient_css(n: int = 11) -> str:
     """The colour map as a CSS ``linear-gradient`` (bottom to top), for the page's colour bar."""
     from matplotlib import colormaps
@@ -126,15 +107,19 @@ def _field(run: RunView, opts: SceneOptions) -> str | None:
 
 
 def field_range(run: RunView, name: str | None) -> tuple[float, float, float | None]:
-    """``(lo, hi, bound)`` of the colour bar of field ``name`` (ICP: with the sequence's values)."""
+    """``(lo, hi, bound)`` of the colour bar of field ``name`` (ICP: with the sequence's values).
+
+    The range is :func:`singval.viz.colors.field_color_range`, the rule of the run's pictures; ``bound`` is
+    the field's certified bound when it lies in the range (it is marked there), else None.
+    """
     if name is None or run.mesh is None:
         return 0.0, 1.0, None
     bound = field_bound(run.result, name)
     vals = np.asarray(run.mesh.cell_data[name], dtype=float)
     if name == _SOURCE_FIELD and run.sequence_distortion is not None:
         vals = np.concatenate([vals, run.sequence_distortion.ravel()])
-    lo, hi = colour_range(vals, bound)
-    return lo, hi, bound
+    lo, hi = field_color_range(name, vals, bound)
+    return lo, hi, bound if bound_annotation(bound, (lo, hi)) else None
 
 
 def _source_step(run: RunView, step: int | None):

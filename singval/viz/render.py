@@ -179,7 +179,8 @@ def render_mesh(V: np.ndarray, T: np.ndarray, path: PathLike, cell_scalars: np.n
     scalar_name : str
         Name on the colour bar.
     clim : (float, float), optional
-        Colour range; default :func:`singval.viz.colors.color_range` of the data, ``bound`` and ``floor``.
+        Colour range; default :func:`singval.viz.colors.color_range` of every element's value (a tet
+        mesh's interior too), ``bound`` and ``floor``.
     cmap : str
         Matplotlib colour map name.
     title : str, optional
@@ -249,9 +250,8 @@ def render_surfaces(meshes: Sequence[MeshArrays], path: PathLike,
         raise RenderError(f"got {k} meshes but {len(scalars)} scalar arrays / "
                           f"{len(titles) if titles is not None else 0} titles; pass one per mesh.")
     polys = [_surface(V, T, s, scalar_name) for (V, T), s in zip(meshes, scalars, strict=False)]
-    if clim is None:
-        vals = [p.cell_data[scalar_name] for p, _ in polys if scalar_name in p.cell_data]
-        clim = color_range(vals, bound, floor=floor)
+    if clim is None:  # every element's value (a tet mesh's interior too): the bar's top is the data's maximum
+        clim = color_range([np.asarray(s, dtype=float) for s in scalars if s is not None], bound, floor=floor)
     marks = bound_annotation(bound, clim)
     # the bound is named under the title (and ticked on the bar when it lies in the range)
     bar_title = scalar_name if bound is None else f"{scalar_name}\nbound {bound:.3g}"

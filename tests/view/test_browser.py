@@ -67,8 +67,11 @@ def test_run_page_draws_and_field_switch_changes_picture(browser, bar_run, tmp_p
         poll(lambda: page.locator(".sv-bound").inner_text().strip() == "bound 2", what="the bound mark")
         hi, lo = _colourbar(page)
         dist = cells["distortion"]
-        assert float(hi) == pytest.approx(max(dist.max(), 2.0), rel=1e-3)
-        assert float(lo) == pytest.approx(dist.min(), rel=1e-3)
+        # the rule of the run's pictures (viz.colors): bottom 1 (a distortion's floor), top the bound 2, within
+        # 1.25x of the data's maximum
+        assert dist.max() <= 2.0 <= 1.25 * dist.max()
+        assert float(hi) == pytest.approx(2.0, rel=1e-3)
+        assert float(lo) == 1.0
         save_shot(page, tmp_path, "view-run.png")
 
         _choose(page, "sv-field", "sigma_max")

@@ -16,7 +16,6 @@ from singval.cli import app
 from singval.view.database import load_table
 from singval.view.errors import ViewError
 from singval.view.runfolder import field_bound, load_run, run_facts
-from singval.view.scene import colour_range
 from singval.view.server import resolve
 
 from .conftest import db_rows
@@ -54,13 +53,6 @@ def test_run_folder_fields_bounds_and_facts(bar_run):
     assert float(facts["max distortion"]) == pytest.approx(np.concatenate(mesh.cell_data["distortion"]).max(),
                                                            rel=1e-5)
     assert "convergence" in run.pictures
-
-
-def test_colour_range_holds_data_and_bound():
-    assert colour_range(np.array([1.2, 1.9, np.nan]), 2.0) == (1.2, 2.0)
-    assert colour_range(np.array([1.2, 2.5]), 2.0) == (1.2, 2.5)
-    assert colour_range(np.array([0.3, 0.9]), None) == (0.3, 0.9)
-    assert colour_range(np.array([1.0, 1.0]), None) == (0.5, 1.5)
 
 
 def test_database_table_matches_sqlite(bar_batch):
