@@ -88,6 +88,37 @@ def test_geodesic_matches_scipy_slerp(seed, angle, n):
     np.testing.assert_allclose(path[-1], Gb, atol=1e-12)
 
 
+def test_even_chords_project_onto_slerp_and_the_geodesic_starts_there():
+    """The start: the polar rotations of the re-weighted chords are scipy's SLERP at t (no log/exp in singval's
+    formula); from there 8 segments take 2 solves (the plain linear interpolant took 6 or more)."""
+    from singval.apps.rotations.geodesic import even_chords
+    from singval.rotations import project_to_rotations
+
+    rng = np.random.default_rng(7)
+    Ga, Gb = Rotation.random(2, random_state=rng).as_matrix()
+    near = Ga @ Rotation.from_rotvec([1e-9, 0, 0]).as_matrix()
+    t = np.linspace(0, 1, 9)
+    C = even_chords(np.stack([Ga, Ga, Ga]), np.stack([Gb, near, Ga]), t)
+    assert deg(geodesic_angle(project_to_rotations(C[0]), slerp(Ga, Gb, t))) < 1e-9
+    assert deg(geodesic_angle(project_to_rotations(C[1]), slerp(Ga, near, t))) < 1e-9  # θ ~ 0: s = t
+    np.testing.assert_allclose(C[2], np.broadcast_to(Ga, (9, 3, 3)), atol=1e-12)
+    sol = rot.geodesic(Ga, Gb, 8, return_result=True)
+    assert sol.iterations <= 2 and deg(geodesic_angle(sol.path, slerp(Ga, Gb, t))) < 1e-4
+
+
+def test_the_solve_not_the_start_makes_the_geodesic(monkeypatch):
+    """From the plain linear interpolant (s = t, what the start replaced) the re-anchoring still reaches SLERP."""
+    import sys
+
+    geo = sys.modules["singval.apps.rotations.geodesic"]  # the module (the package's `geodesic` is the function)
+    monkeypatch.setattr(geo, "even_chords", lambda A, B, t: (1 - np.asarray(t)[None, :, None, None]) * A[:, None]
+                        + np.asarray(t)[None, :, None, None] * B[:, None])
+    rng = np.random.default_rng(8)
+    Ga, Gb = Rotation.random(2, random_state=rng).as_matrix()
+    sol = rot.geodesic(Ga, Gb, 8, return_result=True)
+    assert sol.iterations > 2 and deg(geodesic_angle(sol.path, slerp(Ga, Gb, np.linspace(0, 1, 9)))) < 1e-4
+
+
 def test_batched_geodesics_joint_equals_loop_and_broadcasts():
     rng = np.random.default_rng(3)
     Gb = Rotation.random(3, random_state=rng).as_matrix()

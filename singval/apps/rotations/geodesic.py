@@ -105,8 +105,10 @@ def geodesic(
     """Discrete geodesic(s) on SO(3) between rotations (paper eq. 21).
 
     Minimises ``n Σ_i ||R_{i+1} − R_i||_F²`` over the inner matrices with ``σmin(R_i) ≥ 1``,
-    started from the linear interpolant ``(1 − t_i) Ga + t_i Gb`` (anchored at its polar
-    rotations) and re-anchored by :func:`singval.solve`. The result reproduces SLERP at
+    started from the polar rotations of the chords ``(1 − s_i) Ga + s_i Gb`` whose weights ``s_i`` space
+    them evenly (:func:`even_chords`: scalar trigonometry on the trace, no matrix log or exp; 2 solves for
+    8 segments where the plain linear interpolant ``s_i = t_i`` took 6) and re-anchored by
+    :func:`singval.solve`. The result reproduces SLERP at
     ``t_i = i / n``. The inner matrices are returned projected to SO(3) (they are rotations
     up to the solver's tolerance; see :attr:`GeodesicSolution.orthogonality_error`).
 
@@ -166,8 +168,7 @@ def geodesic(
     nb = A3.shape[0]
     if nb == 0:
         raise ShapeError("Ga and Gb are empty stacks; give at least one pair of rotations.")
-    t = (np.arange(n + 1) / n)[:, None, None]
-    paths = (1 - t)[None] * A3[:, None] + t[None] * B3[:, None]  # linear interpolant (B, n+1, 3, 3)
+    paths = even_chords(A3, B3, np.arange(n + 1) / n)  # (B, n+1, 3, 3), polar rotations evenly spaced
     results: list[Result] = []
     raw = paths[:, 1:-1].copy()
     if n > 1:
@@ -177,7 +178,7 @@ def geodesic(
             for g, b in enumerate(grp):
                 base = g * (n - 1)
                 nodes.append([A3[b]] + [base + i for i in range(n - 1)] + [B3[b]])
-            init = paths[grp, 1:-1].reshape(-1, 3, 3)
+            init = project_to_rotations(paths[grp, 1:-1].reshape(-1, 3, 3))
             prob, X = _chain_problem(nodes, len(grp) * (n - 1), np.full(len(grp), np.sqrt(n)), init)
             results.append(_solve(prob, name, opts, f"geodesic {grp.tolist() if len(grp) > 1 else int(grp[0])}"))
             raw[grp] = np.asarray(X.value).reshape(len(grp), n - 1, 3, 3)
@@ -189,6 +190,34 @@ def geodesic(
     if return_result:
         return sol
     return _maybe_rotation(out, ra or rb)
+
+
+def even_chords(A: Array, B: Array, t: Array) -> Array:
+    """Chords ``(1 − s) A + s B`` whose polar rotations sit at ``t`` of the way along the geodesic from A to B.
+
+    The polar rotation of ``(1 − s) A + s B`` is ``A`` turned by ``atan2(s sin θ, 1 − s + s cos θ)`` about the axis
+    of ``AᵀB`` (angle θ, from its trace); ``s = sin tθ / (sin tθ + sin (1 − t)θ)`` makes that ``tθ``. Scalar
+    trigonometry only: no matrix log or exp. At θ = 0, ``s = t``.
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (P, 3, 3)
+        End rotations of P paths.
+    t : ndarray, shape (m,)
+        Fractions of the way, in [0, 1].
+
+    Returns
+    -------
+    ndarray, shape (P, m, 3, 3)
+    """
+    cos = np.clip((np.einsum("pij,pij->p", A, B) - 1.0) / 2.0, -1.0, 1.0)
+    theta = np.arccos(cos)[:, None]  # (P, 1)
+    t = np.asarray(t, dtype=float)[None, :]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a, b = np.sin(t * theta), np.sin((1.0 - t) * theta)
+        s = np.where(theta > 1e-6, a / (a + b), t)
+    s = s[..., None, None]
+    return (1.0 - s) * A[:, None] + s * B[:, None]
 
 
 # Karcher mean
