@@ -17,22 +17,20 @@ The σ range of the solver's *raw* matrices (before projection to SO(3)) is the 
 projected rotations only.
 
 Quaternions are written ``[x, y, z, w]`` (scipy's scalar-last convention) with ``w >= 0``; rotation
-vectors in radians; matrices act on column vectors.
+vectors in radians; matrices act on column vectors. The fields every rotation run shares (history, solver,
+raw σ checks, certificate, status) are built by :mod:`singval.runs.rotation_fields`.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from singval.config.models import (
     KarcherMeanConfig,
-    RotationAppConfig,
     RotationExploreConfig,
     RotationGeodesicConfig,
 )
@@ -45,8 +43,19 @@ from singval.metrics.rotation_checks import (
     riemannian_means,
     slerp_path,
 )
-from singval.names import LoopStatus, RunStatus
-from singval.runs.outputs import history_totals
+from singval.runs.rotation_fields import (
+    certificate_fields,
+    check,
+    draw_picture,
+    ends_text,
+    flat_results,
+    history_rows,
+    raw_sigma,
+    result_fields,
+    sigma_checks,
+    solver_facts,
+    status_and_notes,
+)
 from singval.viz.frames import draw_frame, plot_explore, plot_geodesic, plot_karcher
 
 __all__ = [
@@ -68,154 +77,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-CONVENTIONS = {
-    "quaternion": "[x, y, z, w], scalar last (scipy), w >= 0",
-    "rotvec": "axis * angle, radians",
-    "matrix": "rows; acts on column vectors (x' = R x)",
-    "angles": "degrees unless the key says otherwise",
-}
 _CORNER_NAMES = ("top-left", "top-right", "bottom-left", "bottom-right")
-
-
-# ----------------------------------------------------------------------------------------- bookkeeping
-
-
-def _flat_results(obj: Any, label: str) -> list[tuple[str, Any]]:
-    """``(stage, singval Result)`` pairs from a Result, a GeodesicSolution or a dict of them."""
-    from singval.apps.rotations import GeodesicSolution
-
-    if obj is None:
-        return []
-    if isinstance(obj, dict):
-        return [pair for k, v in obj.items() for pair in _flat_results(v, f"{label}{k}" if label else k)]
-    if isinstance(obj, GeodesicSolution):
-        many = len(obj.results) > 1
-        return [(f"{label}[{i}]" if many else label, r) for i, r in enumerate(obj.results)]
-    return [(label, obj)]
-
-
-def _history(pairs: Sequence[tuple[str, Any]]) -> list[dict]:
-    rows = []
-    for stage, res in pairs:
-        for rec in res.iterations:
-            rows.append({"stage": stage, **rec.to_dict()})
-    return rows
-
-
-def _raw_sigma(results: Iterable[Any]) -> dict:
-    """σ range and flips of the solver's raw matrices over the given Results (NaN when none)."""
-    smin, smax, flips, n = np.inf, -np.inf, 0, 0
-    for r in results:
-        c = getattr(r, "certificate", None)
-        if c is None:
-            continue
-        smin, smax = min(smin, c.sigma_min), max(smax, c.sigma_max)
-        flips += int(c.flips)
-        n += 1
-    if not n:
-        return {"sigma_min": float("nan"), "sigma_max": float("nan"), "flips": 0, "solves_certified": 0}
-    return {"sigma_min": float(smin), "sigma_max": float(smax), "flips": flips, "solves_certified": n}
-
-
-def _solver(pairs: Sequence[tuple[str, Any]], cfg: RotationAppConfig) -> dict:
-    for _, r in pairs:
-        return {"name": r.solver, "version": r.solver_version}
-    name = (cfg.solver.name or "CLARABEL").upper()
-    version = None
-    from singval.errors import SingvalError
-    from singval.solvers.registry import solver_version
-
-    try:
-        version = solver_version(name)
-    except SingvalError as exc:
-        log.debug("no version for %s: %s", name, exc)
-    return {"name": name, "version": version, "note": "no convex solve was needed"}
-
-
-def _check(value: float | None, limit: float, *, at_least: bool = False, what: str = "") -> dict:
-    if value is None or not np.isfinite(value):
-        return {"value": None, "limit": limit, "ok": True, "what": what + " (nothing to check)"}
-    ok = bool(value >= limit) if at_least else bool(value <= limit)
-    return {"value": float(value), "limit": float(limit), "ok": ok, "what": what}
-
-
-def _sigma_checks(raw: dict, cfg: RotationAppConfig, *, with_sigma_tol: bool) -> dict:
-    c = cfg.certify
-    checks = {"raw_sigma_min": _check(raw["sigma_min"], 1.0 - c.rtol, at_least=True,
-                                      what="σmin of the solver's raw matrices >= 1 - rtol (the constraint)"),
-              "raw_flips": _check(float(raw["flips"]), 0.0, what="raw matrices with det < 0")}
-    if with_sigma_tol:
-        dev = max(raw["sigma_max"] - 1.0, 1.0 - raw["sigma_min"]) if np.isfinite(raw["sigma_min"]) else None
-        checks["raw_sigma_deviation"] = _check(dev, c.sigma_tol,
-                                               what="max |σ - 1| of the raw matrices (the solution is a rotation)")
-    return checks
-
-
-def _certificate(checks: dict, raw: dict, cfg: RotationAppConfig) -> dict:
-    """The ``certificate`` entry: the checks plus the keys the runner's one-line message reads."""
-    smin, smax = raw["sigma_min"], raw["sigma_max"]
-    return {
-        "ok": all(ch["ok"] for ch in checks.values()),
-        "checks": checks,
-        "rtol": cfg.certify.rtol,
-        "min_sigma_min": smin,
-        "max_sigma_max": smax,
-        # an upper bound of every raw matrix's σmax/σmin (1 for rotations)
-        "max_distortion": smax / smin if np.isfinite(smin) and smin > 0 else float("nan"),
-        "flips": int(raw["flips"]),
-        "worst_violation": float(max(0.0, 1.0 - smin)) if np.isfinite(smin) else 0.0,
-        "raw_sigma_source": "numpy SVD of the solver's matrices recorded by singval.solve (AtomCertificate)",
-    }
-
-
-def _status_and_notes(checks: dict, results: Sequence[tuple[str, Any]]) -> tuple[str, list[str]]:
-    notes = []
-    for name, ch in checks.items():
-        if not ch["ok"]:
-            rel = ">=" if name == "raw_sigma_min" else "<="
-            notes.append(f"{name} = {ch['value']:.6g} fails {rel} {ch['limit']:g} ({ch['what']})")
-    for stage, r in results:
-        if r.status != LoopStatus.CONVERGED:
-            notes.append(f"{stage}: the re-anchoring loop ended with status {r.status!r} after {r.n_iterations} "
-                         f"solves{' (' + r.message + ')' if r.message else ''}")
-    for n in notes:
-        log.warning(n)
-    return (RunStatus.CERTIFIED if all(ch["ok"] for ch in checks.values()) else RunStatus.BOUND_VIOLATED), notes
-
-
-def _picture(fn, *args, **kwargs) -> str | None:
-    """Draw ``picture.png``; returns None or why not (a run does not fail for a picture)."""
-    try:
-        fn(*args, **kwargs)
-    except (RuntimeError, ValueError, OSError, MemoryError) as exc:
-        log.warning("picture.png not written: %s: %s", type(exc).__name__, exc)
-        return f"{type(exc).__name__}: {exc}"
-    return None
-
-
-def _fields(status: str, *, solver: dict, iterations: int, certificate: dict, facts: dict, data: dict,
-            rows: list[dict], app_time: float, notes: list[str], headline: str, picture: str | None) -> dict:
-    log.info("%s", headline)
-    files = ["result.json", "run.log"] + (["picture.png"] if picture is None else [])
-    return {
-        "status": status,
-        "headline": headline,
-        "solver": solver,
-        "iterations": int(iterations),
-        "certificate": certificate,
-        "facts": facts,
-        **data,
-        "conventions": CONVENTIONS,
-        "history": rows,
-        "totals": {**history_totals(rows), "app_time": float(app_time)},
-        "notes": notes,
-        "picture": "ok" if picture is None else picture,
-        "files": files,
-    }
-
-
-def _ends_text(pairs: Sequence[tuple[str, Any]]) -> str:
-    return ", ".join(sorted({r.status for _, r in pairs})) or "no solve"
 
 
 # -------------------------------------------------------------------------------------------- writers
@@ -253,19 +115,19 @@ def write_geodesic_outputs(sol, cfg: RotationGeodesicConfig, inputs, folder: Pat
             "energy": float(np.asarray(sol.energy).reshape(-1)[b]),
         })
     pairs = [(f"geodesic[{i}]" if len(sol.results) > 1 else "geodesic", r) for i, r in enumerate(sol.results)]
-    raw = _raw_sigma(r for _, r in pairs)
+    raw = raw_sigma(r for _, r in pairs)
     orth, det = orthogonality_error(paths)
     c = cfg.certify
     max_err = max(p["max_slerp_error_deg"] for p in per_path)
     spread = max(p["speed_spread_deg"] for p in per_path)
     checks = {
-        "slerp_error_deg": _check(max_err, c.angle_tol_deg, what="max angle between the path and scipy's Slerp "
-                                                                 "at t = i/n (the path is the geodesic)"),
-        **_sigma_checks(raw, cfg, with_sigma_tol=False),
-        "orthogonality": _check(max(orth, det), c.orthogonality_tol, what="saved matrices: max |RᵀR - I|, "
-                                                                         "|det - 1|"),
+        "slerp_error_deg": check(max_err, c.angle_tol_deg, what="max angle between the path and scipy's Slerp "
+                                                                "at t = i/n (the path is the geodesic)"),
+        **sigma_checks(raw, cfg, with_sigma_tol=False),
+        "orthogonality": check(max(orth, det), c.orthogonality_tol, what="saved matrices: max |RᵀR - I|, "
+                                                                        "|det - 1|"),
     }
-    status, notes = _status_and_notes(checks, pairs)
+    status, notes = status_and_notes(checks, pairs)
     near_pi = [p["key"] for p in per_path if p["angle_deg"] > 179.9]
     if near_pi:
         notes.append(f"{', '.join(near_pi)}: the ends are (nearly) antipodal, so the geodesic is not unique and "
@@ -278,7 +140,7 @@ def write_geodesic_outputs(sol, cfg: RotationGeodesicConfig, inputs, folder: Pat
         "raw_sigma_min": raw["sigma_min"], "raw_sigma_max": raw["sigma_max"], "raw_flips": raw["flips"],
         "raw_orthogonality_error": float(sol.orthogonality_error),
         "energy": [p["energy"] for p in per_path],
-        "loop_status": _ends_text(pairs),
+        "loop_status": ends_text(pairs),
         "max_iterations_per_solve_run": int(sol.max_iterations),
         "time": float(sol.time),
     }
@@ -286,11 +148,11 @@ def write_geodesic_outputs(sol, cfg: RotationGeodesicConfig, inputs, folder: Pat
     headline = (f"{name}: {len(paths)} path(s), {n} segments: max angle to SLERP {max_err:.3g}° "
                 f"(tol {c.angle_tol_deg:g}°), step-angle spread {spread:.3g}°, raw σ in "
                 f"[{raw['sigma_min']:.8g}, {raw['sigma_max']:.8g}], {sol.iterations} solves, {sol.time:.2f} s")
-    pic = _picture(plot_geodesic, paths, np.stack(refs), per_path, Path(folder) / "picture.png",
-                   title=f"{name} (rotation_geodesic): {status}", tol_deg=c.angle_tol_deg, raw=raw)
-    return _fields(status, solver=_solver(pairs, cfg), iterations=sol.iterations,
-                   certificate=_certificate(checks, raw, cfg), facts=facts, data={"paths": per_path},
-                   rows=_history(pairs), app_time=sol.time, notes=notes, headline=headline, picture=pic)
+    pic = draw_picture(plot_geodesic, paths, np.stack(refs), per_path, Path(folder) / "picture.png",
+                        title=f"{name} (rotation_geodesic): {status}", tol_deg=c.angle_tol_deg, raw=raw)
+    return result_fields(status, solver=solver_facts(pairs, cfg), iterations=sol.iterations,
+                         certificate=certificate_fields(checks, raw, cfg), facts=facts, data={"paths": per_path},
+                         rows=history_rows(pairs), app_time=sol.time, notes=notes, headline=headline, picture=pic)
 
 
 def write_karcher_outputs(sol, cfg: KarcherMeanConfig, inputs, folder: Path) -> dict:
@@ -310,14 +172,14 @@ def write_karcher_outputs(sol, cfg: KarcherMeanConfig, inputs, folder: Path) -> 
     disc, disc_it, disc_ok = riemannian_means(R[active], w[active][None], n_links=n)
     chordal = Rotation.from_matrix(R).mean(weights=w).as_matrix()
     dists = angle_deg(R, mean)
-    pairs = _flat_results(sol.results, "")
+    pairs = flat_results(sol.results, "")
     main = [(s, r) for s, r in pairs if s == "main"]
-    raw = _raw_sigma(r for _, r in main)
+    raw = raw_sigma(r for _, r in main)
     orth, det = orthogonality_error(mean)
-    checks = {**_sigma_checks(raw, cfg, with_sigma_tol=True),
-              "mean_orthogonality": _check(max(orth, det), cfg.certify.orthogonality_tol,
-                                           what="the saved mean: max |RᵀR - I|, |det - 1|")}
-    status, notes = _status_and_notes(checks, pairs)
+    checks = {**sigma_checks(raw, cfg, with_sigma_tol=True),
+              "mean_orthogonality": check(max(orth, det), cfg.certify.orthogonality_tol,
+                                          what="the saved mean: max |RᵀR - I|, |det - 1|")}
+    status, notes = status_and_notes(checks, pairs)
     for what, ok, it in (("Riemannian", riem_ok, riem_it), ("discrete", disc_ok, disc_it)):
         if not ok:
             notes.append(f"the independent {what} mean (gradient descent) did not converge in {it} steps")
@@ -336,7 +198,7 @@ def write_karcher_outputs(sol, cfg: KarcherMeanConfig, inputs, folder: Path) -> 
         "raw_sigma_min": raw["sigma_min"], "raw_sigma_max": raw["sigma_max"], "raw_flips": raw["flips"],
         "energy": float(sol.energy),
         "iterations_main": int(sol.iterations), "iterations_total": int(sol.total_iterations),
-        "loop_status": _ends_text(pairs),
+        "loop_status": ends_text(pairs),
         "time": float(sol.time),
     }
     data = {
@@ -355,11 +217,11 @@ def write_karcher_outputs(sol, cfg: KarcherMeanConfig, inputs, folder: Path) -> 
                 f"mean, {a_disc:.3g}° from the discrete minimiser, {a_chord:.3g}° from the chordal mean; "
                 f"{'in' if sol.unique else 'NOT shown in'} a ball of diameter π; raw σ in "
                 f"[{raw['sigma_min']:.8g}, {raw['sigma_max']:.8g}], {sol.total_iterations} solves, {sol.time:.2f} s")
-    pic = _picture(plot_karcher, R, w, mean, chains, {"Riemannian": riem[0], "chordal": chordal},
-                   Path(folder) / "picture.png", title=f"{name} (karcher_mean): {status}", facts=facts)
-    return _fields(status, solver=_solver(pairs, cfg), iterations=sol.iterations,
-                   certificate=_certificate(checks, raw, cfg), facts=facts, data=data, rows=_history(pairs),
-                   app_time=sol.time, notes=notes, headline=headline, picture=pic)
+    pic = draw_picture(plot_karcher, R, w, mean, chains, {"Riemannian": riem[0], "chordal": chordal},
+                        Path(folder) / "picture.png", title=f"{name} (karcher_mean): {status}", facts=facts)
+    return result_fields(status, solver=solver_facts(pairs, cfg), iterations=sol.iterations,
+                         certificate=certificate_fields(checks, raw, cfg), facts=facts, data=data,
+                         rows=history_rows(pairs), app_time=sol.time, notes=notes, headline=headline, picture=pic)
 
 
 def write_explore_outputs(res, cfg: RotationExploreConfig, inputs, folder: Path) -> dict:
@@ -378,9 +240,9 @@ def write_explore_outputs(res, cfg: RotationExploreConfig, inputs, folder: Path)
     cells = [(r, c) for r in range(rows_) for c in range(cols) if (r, c) not in corner_cells]
     pairs = []
     for (r, c), s in zip(cells, res.solutions, strict=False):
-        pairs += _flat_results(s.results, f"cell {r},{c} ")
+        pairs += flat_results(s.results, f"cell {r},{c} ")
     main = [(s, r) for s, r in pairs if s.endswith("main")]
-    raw = _raw_sigma(r for _, r in main)
+    raw = raw_sigma(r for _, r in main)
     # each cell against the independent minimiser of its discrete problem, and the Riemannian mean
     Wc = np.stack([W[r, c] for r, c in cells]) if cells else np.zeros((0, 4))
     if cells:
@@ -396,12 +258,12 @@ def write_explore_outputs(res, cfg: RotationExploreConfig, inputs, folder: Path)
     orth, det = orthogonality_error(ours)
     c = cfg.certify
     checks = {
-        "border_curve_deg": _check(max_ours, c.angle_tol_deg, what="max angle of our borders off the geodesic "
-                                                                   "between their corners"),
-        **_sigma_checks(raw, cfg, with_sigma_tol=True),
-        "orthogonality": _check(max(orth, det), c.orthogonality_tol, what="saved grid: max |RᵀR - I|, |det - 1|"),
+        "border_curve_deg": check(max_ours, c.angle_tol_deg, what="max angle of our borders off the geodesic "
+                                                                  "between their corners"),
+        **sigma_checks(raw, cfg, with_sigma_tol=True),
+        "orthogonality": check(max(orth, det), c.orthogonality_tol, what="saved grid: max |RᵀR - I|, |det - 1|"),
     }
-    status, notes = _status_and_notes(checks, pairs)
+    status, notes = status_and_notes(checks, pairs)
     if not (disc_ok and riem_ok):
         notes.append("an independent reference mean (gradient descent) did not converge")
     from singval.apps.rotations import enclosing_radius
@@ -418,7 +280,7 @@ def write_explore_outputs(res, cfg: RotationExploreConfig, inputs, folder: Path)
         "corners_in_ball_of_diameter_pi": bool(radius < np.pi / 2),
         "corners_enclosing_radius_deg": float(np.degrees(radius)),
         "raw_sigma_min": raw["sigma_min"], "raw_sigma_max": raw["sigma_max"], "raw_flips": raw["flips"],
-        "loop_status": _ends_text(pairs),
+        "loop_status": ends_text(pairs),
         "time": float(res.time),
         "app_reported": {"border_ours_deg": {k: vars(v) for k, v in res.border_ours.items()},
                          "border_alexa_deg": {k: vars(v) for k, v in res.border_alexa.items()}},
@@ -429,8 +291,8 @@ def write_explore_outputs(res, cfg: RotationExploreConfig, inputs, folder: Path)
     headline = (f"{name}: {rows_}x{cols} grid, n_links {cfg.n_links}: borders off the geodesic, ours "
                 f"{max_ours:.3g}°, Alexa {max_alexa:.3g}°; cells {a_disc:.3g}° from the discrete minimiser; raw σ in "
                 f"[{raw['sigma_min']:.8g}, {raw['sigma_max']:.8g}], {res.iterations} solves, {res.time:.2f} s")
-    pic = _picture(plot_explore, ours, alexa, b_ours, b_alexa, Path(folder) / "picture.png",
-                   title=f"{name} (rotation_explore): {status}", n_links=cfg.n_links, tol_deg=c.angle_tol_deg)
-    return _fields(status, solver=_solver(pairs, cfg), iterations=res.iterations,
-                   certificate=_certificate(checks, raw, cfg), facts=facts, data=data, rows=_history(pairs),
-                   app_time=res.time, notes=notes, headline=headline, picture=pic)
+    pic = draw_picture(plot_explore, ours, alexa, b_ours, b_alexa, Path(folder) / "picture.png",
+                        title=f"{name} (rotation_explore): {status}", n_links=cfg.n_links, tol_deg=c.angle_tol_deg)
+    return result_fields(status, solver=solver_facts(pairs, cfg), iterations=res.iterations,
+                         certificate=certificate_fields(checks, raw, cfg), facts=facts, data=data,
+                         rows=history_rows(pairs), app_time=res.time, notes=notes, headline=headline, picture=pic)
