@@ -32,7 +32,8 @@ def is_database(path: str | Path) -> bool:
         return False
 
 
-def _num(v: Any) -> float | None:
+def finite_number(v: Any) -> float | None:
+    """``v`` as a finite float, else None (also for text that is not a number)."""
     try:
         x = float(v)
     except (TypeError, ValueError):
@@ -90,9 +91,9 @@ def load_table(path: str | Path) -> list[dict]:
             "solver": r.get("solver") or r.get("solver_requested") or "",
             "sweep": _sweep_text(r.get("sweep")),
             "status": r.get("status"),
-            "objective": _num(r.get("objective")),
-            "max_distortion": _num(r.get("max_distortion")),
-            "time": _num(r.get("total_time")),
+            "objective": finite_number(r.get("objective")),
+            "max_distortion": finite_number(r.get("max_distortion")),
+            "time": finite_number(r.get("total_time")),
             "folder": _folder(r, db),
         })
     return table

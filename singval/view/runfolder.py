@@ -9,13 +9,13 @@ No maths here: every value shown comes from a file of the folder (see :mod:`sing
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from singval.view.database import finite_number as _num
 from singval.view.errors import ViewError
 
 __all__ = ["FIELD_ORDER", "RunView", "field_bound", "load_run", "run_facts"]
@@ -155,14 +155,6 @@ def load_run(path: str | Path) -> RunView:
     _sequence(run)
     run.pictures = {cap: folder / f for f, cap in PICTURES.items() if (folder / f).exists()}
     return run
-
-
-def _num(x: Any) -> float | None:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
 
 
 def field_bound(result: dict, name: str) -> float | None:

@@ -102,15 +102,15 @@ def test_missing_app_and_required_keys(tmp_path):
     assert ": mesh: required key is missing" in msg
 
 
-def test_mesh_section_rules(tmp_path):
-    msg = error_of(write(tmp_path, "app: deformation\nmesh:\n  generate: bar\n  counts: [4, 2]\n"))
-    assert ":2: mesh: 'counts' needs 3 entries" in msg
-    msg = error_of(write(tmp_path, "app: deformation\nmesh: {generate: cube, counts: [3, 3, 4]}\n"))
-    assert "cube needs equal counts" in msg and "'bar'" in msg
-    msg = error_of(write(tmp_path, "app: deformation\nmesh: {generate: bar, counts: [4, 1, 2]}\n"))
-    assert "mesh.counts.1: Input should be greater than or equal to 2" in msg
-    msg = error_of(write(tmp_path, "app: deformation\nmesh: {counts: [4, 2, 2]}\n"))
-    assert "exactly one of 'generate'" in msg
+@pytest.mark.parametrize("mesh, words", [
+    ("mesh:\n  generate: bar\n  counts: [4, 2]\n", [":2: mesh: 'counts' needs 3 entries"]),
+    ("mesh: {generate: cube, counts: [3, 3, 4]}\n", ["cube needs equal counts", "'bar'"]),
+    ("mesh: {generate: bar, counts: [4, 1, 2]}\n", ["mesh.counts.1: Input should be greater than or equal to 2"]),
+    ("mesh: {counts: [4, 2, 2]}\n", ["exactly one of 'generate'"]),
+])
+def test_mesh_section_rules(tmp_path, mesh, words):
+    msg = error_of(write(tmp_path, "app: deformation\n" + mesh))
+    assert all(w in msg for w in words), msg
 
 
 def test_handle_rules(tmp_path):
