@@ -142,7 +142,8 @@ GOOD = "app: parameterization\nsurface: sphere\nedge_length_fac: 0.2\nk: 8\n"
 
 @pytest.mark.parametrize("text, where, expected", [
     (GOOD.replace("sphere", "sphre"), 2, ("surface: unknown sample mesh 'sphre' (did you mean 'sphere'?); use one "
-                                          "of airplane, bone, bunny, cow, sphere, or the path of a surface file")),
+                                          "of airplane, bone, bunny, cow, sphere, frog-liver, frog-heart, frog-kidney, "
+                                          "frog-brain, frog-lung, or the path of a surface file")),
     (GOOD.replace("sphere", "nowhere/ball.obj"), 2, "surface: no such surface file"),
     (GOOD.replace("k: 8", "k: 1"), 4, "k: k must be > 1"),
     (GOOD.replace("k: 8", "k: 0.5"), 4, "k: k must be > 1"),
