@@ -170,6 +170,25 @@ def _probe_scheduler(address: str, timeout: float) -> None:
                             f"{str(answer)[:80]!r}); {hint}")
 
 
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c() -> Iterator[None]:
+    """Start the LocalCluster's worker processes with SIGINT ignored (they inherit it through exec), so Ctrl-C at
+    a terminal, which reaches the whole process group, stops the batch and its runs (they restore SIGINT
+    themselves) and not the workers, which printed a traceback each; the batch then closes the cluster. Only
+    in the main thread (where signal handlers can be set)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class DaskExecutor:
     """Runs as ``dask.distributed`` tasks, each starting the run's own process on a worker.
 
@@ -231,8 +250,9 @@ class DaskExecutor:
                                     "tcp://127.0.0.1:8786") from None
             log.info("joined Dask scheduler %s in %.1f s", self.scheduler, time.perf_counter() - t0)
         else:
-            self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, silence_logs=logging.ERROR)
+            with _workers_ignore_ctrl_c():
+                self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.ERROR)
             self.client = Client(self.cluster, set_as_default=False)
 
     def describe(self) -> str:
