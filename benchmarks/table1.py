@@ -86,7 +86,8 @@ COLUMNS = ["model", "solver", "phase1_solver", "status", "n_vertices", "n_tets",
            "decrease_pct",
            "iterations", "init_iterations", "phase1_solves", "phase1_region_tets", "max_distortion", "flips",
            "fraction_at_k", "time_total_s", "time_prepare_s", "time_phase1_s", "time_init_compile_s",
-           "time_init_solve_s", "time_our_compile_s", "time_our_solve_s", "load_start", "load_end", "error"]
+           "time_init_solve_s", "time_our_compile_s", "time_our_solve_s", "load_start", "load_end", "max_iters",
+           "error"]
 
 
 def load() -> str:
@@ -98,13 +99,16 @@ def load() -> str:
 
 
 def run(name: str, solver: str, log: logging.Logger, phase1_solver: str | None = None,
-        k: float | None = None) -> tuple[dict, list[dict]]:
+        k: float | None = None, max_iters: int | None = None) -> tuple[dict, list[dict]]:
     args = dict(MODELS[name])
     if k is not None:
         args["k"] = k
+    if max_iters is not None:
+        args["max_iters"] = max_iters
     t0 = time.perf_counter()
     p1 = (phase1_solver or ("SINGVAL_ADMM" if solver == "SINGVAL_ADMM" else "CLARABEL")).upper()
-    row = {"model": name, "solver": solver, "phase1_solver": p1, "k": args["k"], "load_start": load()}
+    row = {"model": name, "solver": solver, "phase1_solver": p1, "k": args["k"], "load_start": load(),
+           "max_iters": args.get("max_iters", "")}
     try:
         res = parameterize(solver=solver, name=name, phase1_solver=p1, **args)
     except SingvalError as exc:
@@ -166,7 +170,8 @@ def markdown(rows: list[dict], wall: float, argv: list[str]) -> str:
                          f"{fmt(r.get('time_total_s'), 0)} | {ld} |")
             continue
         lines.append(f"| {r['model']} | {r['solver']} | {p1} | {r['n_vertices']} | {r['n_tets']} | {fmt(r['k'], 1)} | "
-                     f"{fmt(r['f_init'])} | {fmt(r['f_our'])} | {fmt(r['decrease_pct'], 1)} % | {r['iterations']} | "
+                     f"{fmt(r['f_init'])} | {fmt(r['f_our'])} | {fmt(r['decrease_pct'], 1)} % | {r['iterations']}"
+                     f"{' (cap ' + str(r['max_iters']) + ')' if r.get('max_iters') else ''} | "
                      f"{fmt(r['max_distortion'], 6)} | {r['flips']} | {r['status']} | {fmt(r['time_total_s'], 0)} | "
                      f"{ld} |")
     lines += ["", "## Where the time went (seconds)", "",
@@ -208,6 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--phase1-solver", default=None,
                     help="solver of the regional phase-I (default: SINGVAL_ADMM after SINGVAL_ADMM, else CLARABEL)")
     ap.add_argument("--k", type=float, default=None, help="override every model's k")
+    ap.add_argument("--max-iters", type=int, default=None,
+                    help="most re-anchoring solves of f_our (parameterize's max_iters; default 20)")
     ns = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     logging.getLogger("singval.admm").setLevel(logging.WARNING)
@@ -223,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     its = read_rows(out.parent / (out.name + "_iterations.csv"), missing_ok=True) if ns.append else []
     for m in models:
         for s in [x.strip().upper() for x in ns.solvers.split(",") if x.strip()]:
-            row, it = run(m, s, log, ns.phase1_solver, ns.k)
+            row, it = run(m, s, log, ns.phase1_solver, ns.k, ns.max_iters)
             key = (m, s, row["phase1_solver"], str(row["k"]))
 
             def same(r, key=key):
