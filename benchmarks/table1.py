@@ -74,8 +74,9 @@ MODELS: dict[str, dict] = {
                        tetwild_options={"epsilon": 0.002}, k=20.0),
 }
 
-#: the models that complete on this machine (full bunny: phase-I too slow, cow: genus 1 after fTetWild)
-DEFAULT_MODELS = ("sphere", "airplane", "bone", "bunny-s", "sphere-40k")
+#: the models that complete on this machine (full bunny: fTetWild too slow, cow: genus 1 after fTetWild; the organs
+#: with --max-iters 1, see table1_notes.md)
+DEFAULT_MODELS = ("sphere", "airplane", "bone", "bunny-s", "sphere-40k", "frog-heart", "frog-brain")
 
 #: hand-written notes on how the rows were made and on the models that did not complete, appended to the table
 NOTES = HERE / "table1_notes.md"
