@@ -21,13 +21,14 @@ import singval
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "bar_arap_bcd.yaml"
 HEAVY = ("cvxpy", "scipy", "scipy.stats", "pyvista")
+MODELS = "singval.config.models"  # pydantic models of the configs: built only when a config is validated
 
 #: prints the exit code of the singval CLI on ARGS and which of HEAVY are imported afterwards
 _CLI = f"""
 import json, sys
 from singval.cli import main
 code = main(sys.argv[1:])
-print(json.dumps({{"code": code, "heavy": [m for m in {HEAVY!r} if m in sys.modules]}}))
+print(json.dumps({{"code": code, "heavy": [m for m in {HEAVY + (MODELS,)!r} if m in sys.modules]}}))
 """
 
 
@@ -58,11 +59,11 @@ print(json.dumps({{"app": cfg.app, "k": cfg.constraints[0].k, "heavy": [m for m 
 
 @pytest.mark.parametrize("args", [["--help"], ["validate", str(CONFIG)], ["view", "--help"]])
 def test_cli_help_and_validate_do_not_import_cvxpy(args):
-    assert _python(_CLI, *args) == {"code": 0, "heavy": []}
+    assert _python(_CLI, *args) == {"code": 0, "heavy": [MODELS] if args[0] == "validate" else []}
 
 
 @pytest.mark.parametrize("command", ["validate", "run", "batch", "compare"])
-def test_alias_bomb_is_refused_before_the_maths_is_imported(tmp_path, command):
+def test_alias_bomb_is_refused_before_the_maths_and_the_models_are_imported(tmp_path, command):
     bomb = _bomb(tmp_path / "bomb.yaml")
     args = [command, str(bomb)] + ([] if command == "validate" else ["--out", str(tmp_path / "out")])
     if command == "compare":

@@ -20,11 +20,17 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from singval.config.limits import MAX_BYTES, check_size, check_yaml
-from singval.config.models import APP_MODELS, AppConfig, RunConfigBase
 from singval.errors import ConfigError
+
+if typing.TYPE_CHECKING:
+    from pydantic import BaseModel, TypeAdapter
+
+    from singval.config.models import RunConfigBase
+
+# pydantic and the models (~0.35 s of imports) load on first validation, after the size and YAML limits are
+# checked: a hostile file (the alias bomb of issue 18) is refused before they are imported.
 
 __all__ = [
     "Override",
@@ -44,12 +50,18 @@ _ADAPTER: TypeAdapter | None = None
 def _adapter() -> TypeAdapter:
     global _ADAPTER
     if _ADAPTER is None:
+        from pydantic import TypeAdapter
+
+        from singval.config.models import AppConfig
+
         _ADAPTER = TypeAdapter(AppConfig)
     return _ADAPTER
 
 
 def app_names() -> list[str]:
     """The values ``app:`` accepts."""
+    from singval.config.models import APP_MODELS
+
     return [typing.get_args(m.model_fields["app"].annotation)[0] for m in APP_MODELS]
 
 
@@ -208,6 +220,8 @@ def _unwrap(tp: Any) -> list[Any]:
 
 def _model_at(model: type[BaseModel], path: PathKey) -> type[BaseModel] | None:
     """The pydantic model that holds the keys at ``path`` (None if not a model)."""
+    from pydantic import BaseModel
+
     cur: Any = model
     for part in path:
         if isinstance(cur, type) and issubclass(cur, BaseModel):
@@ -276,6 +290,10 @@ def _validate(data: Any, *, source: str, lines: Mapping[PathKey, int], base_dir:
     if not isinstance(data, dict):
         raise _error(f"{source}:1: the file must hold a mapping of keys (app:, mesh:, ...); got "
                      f"{type(data).__name__}")
+    from pydantic import ValidationError
+
+    from singval.config.models import APP_MODELS
+
     try:
         return _adapter().validate_python(data, context={"base_dir": str(base_dir)})
     except ValidationError as exc:

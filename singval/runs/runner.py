@@ -8,6 +8,7 @@ other outcome writes a complete folder (staged, then renamed into place).
 from __future__ import annotations
 
 import logging
+import os
 import platform
 import time
 import traceback
@@ -15,15 +16,18 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 
-from singval.config import RunConfigBase, config_dict, key_lines, load_config
+from singval.config import config_dict, key_lines, load_config
 from singval.errors import ConfigError, InfeasibleError, SingvalError, SolverError
 from singval.names import RunStatus
 from singval.runs.folder import DISK_ERRNOS, StagedFolder, check_destination, output_error
 from singval.runs.progress import Reporter
+
+if TYPE_CHECKING:  # the models load with the first config (singval.config is lazy about them)
+    from singval.config import RunConfigBase
 
 __all__ = [
     "BOUND_VIOLATED",
@@ -248,7 +252,7 @@ def run_config(
         base: dict[str, Any] = {
             "name": name,
             "app": cfg.app,
-            "config_file": None if isinstance(config, RunConfigBase) else str(Path(config).resolve()),
+            "config_file": str(Path(config).resolve()) if isinstance(config, str | os.PathLike) else None,
             "overrides": overrides,
             "config": config_dict(cfg),
             "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(started)),
@@ -293,7 +297,7 @@ class _BadInput(Exception):
 def _load(config: str | Path | RunConfigBase,
           overrides: list[str]) -> tuple[RunConfigBase, str, dict[Any, int]] | RunOutcome:
     """The validated config with the overrides, its source name and key lines; or the invalid outcome."""
-    if isinstance(config, RunConfigBase):
+    if not isinstance(config, str | os.PathLike):  # an already validated model
         if overrides:
             import yaml
 
