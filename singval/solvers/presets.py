@@ -29,9 +29,10 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "high": {"mosek_params": {"MSK_DPAR_INTPNT_CO_TOL_REL_GAP": 1e-10, "MSK_DPAR_INTPNT_CO_TOL_PFEAS": 1e-10}},
     },
     "SINGVAL_ADMM": {
-        "low": {"eps_abs": 1e-5, "eps_rel": 1e-3, "eps_dual": 1e-3},
-        "default": {"eps_abs": 1e-6, "eps_rel": 1e-4, "eps_dual": 1e-4},
-        "high": {"eps_abs": 1e-8, "eps_rel": 1e-6, "eps_dual": 1e-6, "max_iters": 20_000},
+        # inexact_decrease: 10x the preset's loop tol (LOOP_TOL), so the loop never stops on an inexact step
+        "low": {"eps_abs": 1e-5, "eps_rel": 1e-3, "eps_dual": 1e-3, "inexact_decrease": 1e-3},
+        "default": {"eps_abs": 1e-6, "eps_rel": 1e-4, "eps_dual": 1e-4, "inexact_decrease": 1e-4},
+        "high": {"eps_abs": 1e-8, "eps_rel": 1e-6, "eps_dual": 1e-6, "max_iters": 20_000, "inexact_decrease": 1e-6},
     },
     "SDPA": {  # sdpa-python's parameters (SDPA 7 defaults: epsilonStar = epsilonDash = 1e-7, 100 iterations)
         "low": {"epsilonStar": 1e-5, "epsilonDash": 1e-5},

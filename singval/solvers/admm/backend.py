@@ -81,7 +81,7 @@ class AdmmSession(Session):
         stats = self.admm.solve()
         return StepInfo(status=stats["status"], objective=stats["objective"], solve_time=stats["time"],
                         solver_time=stats["time"], iterations=stats["iterations"],
-                        extra={k: stats[k] for k in ("primal_residual", "dual_residual", "rho")})
+                        extra={k: stats[k] for k in ("primal_residual", "dual_residual", "rho", "inexact")})
 
 
 class AdmmBackend(Backend):

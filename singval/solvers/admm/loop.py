@@ -64,6 +64,10 @@ class Run:
     r_dual: float = np.inf
     acc: Anderson | None = None
     s_in: Array | None = None
+    f0: float | None = None
+    f_const: float = 0.0
+    next_offer: int = 0
+    early: bool = False
 
 
 class Residuals(NamedTuple):

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["AdmmOptions"]
+__all__ = ["AdmmOptions", "INEXACT_MIN_ELEMENTS"]
+
+#: from this many elements SINGVAL_ADMM solves inexactly inside the loop by default (``inexact=None``)
+INEXACT_MIN_ELEMENTS = 20_000
 
 
 @dataclass
@@ -46,6 +49,33 @@ class AdmmOptions:
         for bi/bsi/bcd without energy budgets. Off by default: with window 10 an ADMM solve of the arap +
         bcd(1.3) bar from rest anchors (tests/solvers/test_admm.py) reported ``infeasible_inaccurate`` at
         loop iteration 1, so the loop stalled at objective 0.0339 where the plain ADMM reaches 0.02967.
+    inexact : bool or None
+        Inexact solves inside the re-anchoring loop (None, the default: on from
+        :data:`INEXACT_MIN_ELEMENTS` elements; bi/bsi/bcd without energy budgets). Every
+        ``inexact_every`` iterations the current map ``x`` is offered as the solve's result before
+        the stopping test passes; it is taken only if (a) the solve started from a map that meets
+        the bound, (b) the objective at ``x`` is below the start's by at least ``inexact_decrease``
+        times ``max(1, |f_start|)``, and (c) the map itself meets the (untightened) bound by SVD
+        to ``certify_tol`` with no flipped element, the same test the exact stop applies. (b)
+        keeps the loop's objective strictly decreasing and, as it is 10× the loop's tolerance,
+        never lets the loop stop on an inexact step: once the decrease stalls every solve runs to
+        the full stopping test, as without this option.
+    inexact_every : int
+        Iterations between offers (each costs a mat-vec, and an SVD of every element when (b) holds).
+    inexact_margin : float
+        While inexact, the working bound is ``k(1 - inexact_margin)`` instead of ``k(1 - margin)``, so
+        that the map meets the real bound long before the ADMM's residuals are small (measured on the
+        bend: the map's violation falls ~1.6× per 25 iterations, the objective settles far sooner). When
+        a map meets the bound but the objective has not fallen by ``inexact_decrease``, the margin is
+        divided by 4 (kept for later solves); once at ``margin`` every solve is exact.
+    inexact_rho : float
+        With ``inexact`` on and ``rho`` None, the initial ρ is multiplied by this and held fixed
+        (no residual balancing). Measured on the bcd(2) bend at 8k tets to the loop's tolerance:
+        369 ADMM iterations per solve with the balanced ρ (20, drifting to 5), 191 with ρ fixed
+        at 40, 80 was worse than 40; the map's bound violation, the slowest quantity, falls faster.
+    inexact_decrease : float
+        Least decrease of an inexact step, relative to ``max(1, |objective|)`` like the loop's
+        ``tol``; keep it >= 10 × that ``tol`` (the presets do).
     eqc_max_iters : int
         Iterations per solve for eqc. An eqc step needs no exact ``τ``: the caller certifies
         each map's distortion by SVD and lowers ``k`` to it; the ADMM state carries over to the
@@ -65,6 +95,11 @@ class AdmmOptions:
     check_every: int = 5
     certify_tol: float = 2e-5
     eqc_max_iters: int = 400
+    inexact: bool | None = None
+    inexact_every: int = 25
+    inexact_margin: float = 1e-3
+    inexact_rho: float = 2.0
+    inexact_decrease: float = 1e-4
     numba: bool = True
     linsolve: str = "auto"
     anderson: int = 0

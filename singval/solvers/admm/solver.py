@@ -27,8 +27,9 @@ from typing import Any, cast
 import numpy as np
 
 from singval.solvers.admm.accel import Anderson
+from singval.solvers.admm.extract import StructuredProblem
 from singval.solvers.admm.loop import AdmmLoop, Array, Residuals, Run
-from singval.solvers.admm.options import AdmmOptions
+from singval.solvers.admm.options import INEXACT_MIN_ELEMENTS, AdmmOptions
 from singval.solvers.admm.scalars import bound_violation
 
 __all__ = ["AdmmOptions", "AdmmSolver"]
@@ -40,6 +41,7 @@ class AdmmSolver(AdmmLoop):
     """State of the ADMM across re-anchoring iterations (warm starts for free)."""
 
     _aa: Anderson | None = None
+    _m_in: float | None = None  # the working bound's margin of inexact solves (None: not started)
 
     # ------------------------------------------------------------- Anderson
     def _accelerator(self) -> Anderson | None:
@@ -85,15 +87,72 @@ class AdmmSolver(AdmmLoop):
         """The residual test, then the SVD check of the map against the (untightened) bound.
 
         While the map's relative violation exceeds ``certify_tol`` the primal tolerance is divided by 4
-        (at most three times) and the iteration goes on.
+        (at most three times) and the iteration goes on. Before the residual test passes, an inexact
+        solve may stop at a map that meets the bound and lowers the objective enough (:meth:`_offer`).
         """
         if not self._residuals_small(run, it, res):
-            return False
+            return self._offer(run, it)
         if bound_violation(self.kind, run.A, self.bound.k_value()) <= self.opt.certify_tol or run.tightened >= 3:
             return True
         run.eps_rel /= 4.0
         run.tightened += 1
         return False
+
+    # -------------------------------------------------------------- inexact
+    def __init__(self, problem: StructuredProblem, options: AdmmOptions | None = None) -> None:
+        super().__init__(problem, options)
+        if self._inexact_on() and self.opt.rho is None:
+            self.rho *= self.opt.inexact_rho  # at scale: a stiffer, fixed ρ (see AdmmOptions.inexact_rho)
+            self.adapt = 0
+
+    def _inexact_on(self) -> bool:
+        if self.kind == "eqc" or self.n_c == 3:
+            return False
+        on = self.opt.inexact
+        return self.m >= INEXACT_MIN_ELEMENTS if on is None else bool(on)
+
+    def _energy(self, run: Run, x: Array) -> float:
+        """The objective ``½ xᵀQx + qᵀx + c`` at ``x`` (N,) with this solve's anchors."""
+        return float(0.5 * (x @ (self.Q @ x)) + run.q @ x) + run.f_const
+
+    def _arm_inexact(self, run: Run) -> None:
+        """Offers are allowed when the start map meets the bound (then it is feasible for this solve);
+        the working bound is then tightened by the current inexact margin."""
+        if self._m_in is None:
+            self._m_in = max(self.opt.inexact_margin, self.opt.margin)
+        if self._m_in <= self.opt.margin:
+            return  # stalled before: solve exactly from now on
+        if bound_violation(self.kind, run.A, self.bound.k_value()) > self.opt.certify_tol:
+            return
+        run.f_const = float(sum(c * t.constant() for c, t in self.p.terms))
+        run.f0 = self._energy(run, run.x)
+        run.next_offer = self.opt.inexact_every
+        self.k = self.bound.k_value() * (1.0 - self._m_in)
+
+    def _offer(self, run: Run, it: int) -> bool:
+        """Stop at the current map if it meets the bound and lowers the objective by ``inexact_decrease``.
+
+        A map that meets the bound without lowering the objective enough means this working bound has
+        stalled: its margin is divided by 4 (:meth:`_tighten`) and the solve goes on.
+        """
+        if run.f0 is None or it < run.next_offer:
+            return False
+        run.next_offer = it + self.opt.inexact_every
+        if bound_violation(self.kind, run.A, self.bound.k_value()) > self.opt.certify_tol:
+            return False
+        if self._energy(run, run.x) <= run.f0 - self.opt.inexact_decrease * max(1.0, abs(run.f0)):
+            run.early = True
+            return True
+        self._tighten(run)
+        return False
+
+    def _tighten(self, run: Run) -> None:
+        assert self._m_in is not None
+        self._m_in /= 4.0
+        if self._m_in <= self.opt.margin:
+            self._m_in = self.opt.margin
+            run.f0 = None  # an exact solve from here, under the usual margin
+        self.k = self.bound.k_value() * (1.0 - self._m_in)
 
     # ------------------------------------------------------------------ solve
     def solve(self) -> dict[str, Any]:
@@ -108,6 +167,8 @@ class AdmmSolver(AdmmLoop):
         max_iters = self.opt.eqc_max_iters if self.kind == "eqc" else self.opt.max_iters
         run = self._new_run(x, fixed_vals, q, max_iters)
         run.acc = self._accelerator()
+        if self._inexact_on():
+            self._arm_inexact(run)
         status, it = self._loop(run)
         return self._finish(run, status, it, t0)
 
@@ -132,5 +193,5 @@ class AdmmSolver(AdmmLoop):
         acc = run.acc
         return {"status": status, "objective": objective, "iterations": it, "time": time.perf_counter() - t0,
                 "primal_residual": run.r_pri, "dual_residual": run.r_dual, "rho": self.rho,
-                "aa_accepted": acc.accepted if acc is not None else 0,
+                "inexact": run.early, "aa_accepted": acc.accepted if acc is not None else 0,
                 "aa_rejected": acc.rejected if acc is not None else 0}
