@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["FIRST_ORDER_ACCEPT_RTOL", "TIGHTER_EPS_FACTOR", "FirstOrderGuard", "anchor_values", "redo_tighter",
-           "tighter_options"]
+           "sigma_bound_violation", "tighter_options"]
 
 log = logging.getLogger("singval")
 
@@ -34,6 +34,31 @@ def tighter_options(options: dict[str, Any]) -> dict[str, Any]:
         out[key] = max(1e-9, float(options.get(key, 1e-4)) / TIGHTER_EPS_FACTOR)
     out["max_iters"] = 4 * int(options.get("max_iters", 100_000))
     return out
+
+
+def sigma_bound_violation(problem: Any, rewriter: Any, rtol: float = FIRST_ORDER_ACCEPT_RTOL) -> float | None:
+    """Worst violation of the constraints that hold a singular-value atom (the bounds), if over ``rtol · max(1, σmax)``.
+
+    Other constraints (a handle's equality, which SCS meets to ~1e-4) are not bounds: a step is not redone for them
+    (measured: bar_l1cm, which has no bound, redid every SCS step at eps/100, 45,675 SCS iterations for one).
+    """
+    from singval.atoms import SigmaMax, SigmaMin
+
+    worst = 0.0
+    for con in problem.constraints:
+        if not any(issubclass(a, (SigmaMax, SigmaMin)) for a in con.atoms()):
+            continue
+        try:
+            v = con.violation()
+        except (ValueError, TypeError):
+            continue
+        if v is not None and np.size(v):
+            worst = max(worst, float(np.max(v)))
+    if worst == 0.0:
+        return None
+    smax = max((float(np.linalg.svd(np.asarray(a.args[0].value, dtype=float), compute_uv=False).max())
+                for a in rewriter.atoms if a.args[0].value is not None), default=1.0)
+    return worst if worst > rtol * max(1.0, smax) else None
 
 
 def anchor_values(rewriter: Any) -> list[np.ndarray]:
@@ -65,7 +90,6 @@ def redo_tighter(driver: Any, backend: Any, options: dict[str, Any], anchors_bef
     """
     from singval.errors import SolverError
     from singval.iterate.driver import OK
-    from singval.iterate.points import breaks_bounds
 
     rewriter = driver.rewriter
     for a, v in zip(rewriter.anchors, anchors_before, strict=True):
@@ -84,7 +108,7 @@ def redo_tighter(driver: Any, backend: Any, options: dict[str, Any], anchors_bef
         driver.session = saved
     if info.status not in OK:
         return None
-    left = breaks_bounds(driver.problem, rewriter, FIRST_ORDER_ACCEPT_RTOL)
+    left = sigma_bound_violation(driver.problem, rewriter)
     if left is not None:
         log.warning("iteration %d: the tighter re-solve still misses the bounds by %.3g", index, left)
         return None
@@ -112,9 +136,7 @@ class FirstOrderGuard:
 
     def check(self, driver: Any, index: int, info: Any) -> tuple[Any, bool]:
         """``(info, missed)``: the step (or its tighter redo) and whether its map still misses the bounds."""
-        from singval.iterate.points import breaks_bounds
-
-        violation = breaks_bounds(driver.problem, driver.rewriter, FIRST_ORDER_ACCEPT_RTOL)
+        violation = sigma_bound_violation(driver.problem, driver.rewriter)
         if violation is None:
             return info, False
         redone = redo_tighter(driver, self.backend, self.options, self.before, index, violation)

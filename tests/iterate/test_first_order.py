@@ -70,3 +70,18 @@ def test_a_step_that_misses_the_bounds_is_redone_tighter(monkeypatch):
 def test_clarabel_is_not_tightened():
     assert CvxpyBackend("CLARABEL").bound_margin({"tol_feas": 1e-8}) == 0.0
     assert CvxpyBackend("SCS").capabilities.first_order
+
+
+def test_only_singular_value_bounds_make_a_step_redo():
+    """A handle-like equality missed by 0.1 is not a bound (no redo: bar_l1cm redid every SCS step for that);
+    σmax(X) = 1.6 against σmax <= 1.5 is, and its violation is σmax − 1.5 by numpy SVD."""
+    from singval.lowering import Rewriter
+
+    X = cp.Variable((2, 3, 3))
+    prob = cp.Problem(cp.Minimize(cp.sum(sv.sigma_max(X))), [X[0, 0, 0] == 5.0, sv.sigma_max(X) <= 1.5])
+    rw = Rewriter(prob, anchor_mode="constant")
+    X.value = np.stack([np.diag([1.2, 1.0, 1.0]), np.eye(3)])  # X[0,0,0] = 1.2: the equality is off by 3.8
+    assert first_order.sigma_bound_violation(prob, rw) is None
+    X.value = np.stack([np.diag([1.6, 1.0, 1.0]), np.eye(3)])
+    s = np.linalg.svd(X.value, compute_uv=False).max()
+    assert first_order.sigma_bound_violation(prob, rw) == pytest.approx(s - 1.5)
