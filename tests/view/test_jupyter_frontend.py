@@ -6,7 +6,7 @@ inside its iframe) and the static PNG in the second.
 The server runs as a child with default signal dispositions in its own session, stopped by SIGTERM to its
 process group; waits are on its URL line and on page elements / polled screenshots. Marked ``slow`` and skipped
 unless JupyterLab is installed (``pip install jupyterlab``; no extra of ``make test`` has it): about a minute
-when it passes (58 s at load ~9); one of three runs timed out waiting for the drawn canvas, undiagnosed, so a
+when it passes (24-58 s at load 3.5-9); 2 of 6 runs timed out (~320 s) before a drawn canvas, undiagnosed, so a
 failure saves ``jupyterlab-failure.png`` and the server's log for the next look.
 """
 
@@ -30,7 +30,7 @@ from .browser import ROOT, _default_signals, chromium_path, foreground, image, l
 
 pytest.importorskip("trame", reason="sv.show's inline view needs the view extra: pip install 'singval[view]'")
 pytest.importorskip("jupyterlab", reason="the front end is JupyterLab, which no extra of make test installs (about a "
-                    "minute per run, and 1 of 3 runs timed out undiagnosed): pip install jupyterlab to run it")
+                    "minute per run, and 2 of 6 runs timed out undiagnosed): pip install jupyterlab to run it")
 pytest.importorskip("playwright", reason="the browser is driven by playwright: pip install 'singval[view]'")
 
 pytestmark = pytest.mark.slow
