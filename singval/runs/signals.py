@@ -18,7 +18,8 @@ import threading
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["STOP_SIGNALS", "raise_interrupt", "restore_interrupt", "stop_on_signals"]
+__all__ = ["STOP_SIGNALS", "interrupt_in", "interrupts_unwrapped", "raise_interrupt", "restore_interrupt",
+           "stop_on_signals"]
 
 #: Signals that :func:`stop_on_signals` turns into ``KeyboardInterrupt``.
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
@@ -38,6 +39,35 @@ def restore_interrupt() -> None:
     signal.signal(signal.SIGTERM, raise_interrupt)
 
 
+def interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
+    """The ``KeyboardInterrupt`` behind ``exc`` (itself, or in its ``__cause__`` / ``__context__`` chain), or None.
+
+    A signal that arrives while a compiled (numba) kernel runs surfaces as ``SystemError: CPUDispatcher(...)
+    returned a result with an exception set``, with the ``KeyboardInterrupt`` as its cause.
+    """
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
+
+
+@contextlib.contextmanager
+def interrupts_unwrapped() -> Iterator[None]:
+    """Inside the block, an interrupt wrapped by a compiled kernel (a ``SystemError`` caused by it) is re-raised
+    as the ``KeyboardInterrupt`` it is, so callers' ``except KeyboardInterrupt`` sees every Ctrl-C / SIGTERM."""
+    try:
+        yield
+    except SystemError as exc:
+        interrupt = interrupt_in(exc)
+        if interrupt is None:
+            raise
+        raise interrupt from None
+
+
 @contextlib.contextmanager
 def stop_on_signals() -> Iterator[None]:
     """SIGTERM (and SIGHUP unless ignored) raise ``KeyboardInterrupt`` inside the block.
@@ -46,7 +76,8 @@ def stop_on_signals() -> Iterator[None]:
     inherited: a job started with ``&`` or ``nohup`` keeps ignoring it, as its user asked.
     """
     if threading.current_thread() is not threading.main_thread():
-        yield
+        with interrupts_unwrapped():
+            yield
         return
     old: dict[int, Any] = {}
     for sig in STOP_SIGNALS:
@@ -56,7 +87,8 @@ def stop_on_signals() -> Iterator[None]:
         old[sig] = current
         signal.signal(sig, raise_interrupt)
     try:
-        yield
+        with interrupts_unwrapped():
+            yield
     finally:
         for signum, handler in old.items():
             signal.signal(signum, handler if handler is not None else signal.SIG_DFL)

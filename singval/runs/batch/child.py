@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None, *, message: dict | None = None) -> int:
     os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
     logging.basicConfig(level=logging.WARNING, stream=sys.stderr,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    from singval.runs.signals import restore_interrupt
+    from singval.runs.signals import interrupts_unwrapped, restore_interrupt
 
     restore_interrupt()  # SIGINT / SIGTERM -> KeyboardInterrupt, whatever the shell that started the batch did
     msg = message if message is not None else read_message()
@@ -206,7 +206,8 @@ def main(argv: list[str] | None = None, *, message: dict | None = None) -> int:
     threading.Thread(target=_watch_parent, args=(sys.stdin, msg.get("out")), daemon=True,
                      name="parent-watch").start()
     try:
-        fields = run_spec(msg["spec"], msg["out"], bool(msg.get("force")))
+        with interrupts_unwrapped():
+            fields = run_spec(msg["spec"], msg["out"], bool(msg.get("force")))
     except KeyboardInterrupt as exc:
         _remove_staging(msg.get("out"))
         print(f"singval batch child: interrupted ({exc or 'SIGINT'}); nothing recorded", file=sys.stderr)
