@@ -284,9 +284,9 @@ def write(rows: list[dict], path: Path, load0: str, load1: str, procs: list[tupl
         msg = r["message"].replace("|", "\\|").replace(str(Path(tempfile.gettempdir())), "/tmp")
         lines.append(f"| {i} | {r['area']} | {r['input']} | {r['outcome']} | {r['seconds']:.2f} | "
                      f"{'yes' if r['clear'] else '**no**'} | {msg[:400]} |")
-    lines += ["", f"Whole processes on the 9-level alias bomb (wall time, Python start-up and `import singval` "
-              f"included: since decision 32 the CLI does not import CVXPY before it needs it; `--help` is the start-up alone; "
-              f"load {os.getloadavg()[0]:.1f}):", "",
+    lines += ["", "Whole processes on the 9-level alias bomb (wall time, Python start-up and `import singval` "
+              "included: since decision 32 the CLI does not import CVXPY before it needs it; `--help` is the "
+              f"start-up alone; load {os.getloadavg()[0]:.1f}):", "",
               "| command | s | exit |", "|---|---|---|"]
     lines += [f"| `{cmd}` | {dt:.2f} | {rc} |" for cmd, dt, rc in procs]
     path.parent.mkdir(parents=True, exist_ok=True)
