@@ -72,20 +72,26 @@ def wait_for(what: str, event: Callable[[], object], proc: subprocess.Popen | No
     raise AssertionError(f"gave up waiting for {what}")
 
 
-def group_gone(pgid: int) -> bool:
-    """No process of process group ``pgid`` is left (zombies of it count as gone)."""
-    try:
-        os.killpg(pgid, 0)
-    except ProcessLookupError:
-        return True
+def group_pids(pgid: int) -> list[int]:
+    """Live processes of process group ``pgid``, read from /proc (zombies are not live)."""
+    out = []
     for st in Path("/proc").glob("[0-9]*/stat"):
         try:
             fields = st.read_text().rsplit(")", 1)[1].split()
         except OSError:
             continue
         if int(fields[2]) == pgid and fields[0] not in ("Z", "X"):
-            return False
-    return True
+            out.append(int(st.parent.name))
+    return out
+
+
+def group_gone(pgid: int) -> bool:
+    """No process of process group ``pgid`` is left (zombies of it count as gone)."""
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return True
+    return not group_pids(pgid)
 
 
 FAULT_VARS = ("SINGVAL_BATCH_CHILD", "SINGVAL_FAULT_MODE", "SINGVAL_FAULT_WHEN", "SINGVAL_FAULT_MARK")

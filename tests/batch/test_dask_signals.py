@@ -9,11 +9,10 @@ from __future__ import annotations
 import json
 import os
 import signal
-from pathlib import Path
 
 import pytest
 
-from .conftest import BAR, TINY, cli, cli_process, fault_env, group_gone, rows, wait_for
+from .conftest import BAR, TINY, cli, cli_process, fault_env, group_gone, group_pids, rows, wait_for
 from .test_batch_runs import STOP_BOUND, _n_rows, _staging
 
 DASK = ["--executor", "dask"]
@@ -25,19 +24,6 @@ def _needs_dask(dask_available):
         pytest.skip("dask.distributed not installed (pip install 'singval[dask]')")
 
 
-def _group_pids(pgid: int) -> list[int]:
-    """Live processes of process group ``pgid`` (read from /proc)."""
-    out = []
-    for st in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = st.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == pgid and fields[0] not in ("Z", "X"):
-            out.append(int(st.parent.name))
-    return out
-
-
 def test_dask_kill_9_mid_batch_leaves_no_half_row_and_rerun_completes(tmp_path, monkeypatch):
     mark = tmp_path / "hanging.pid"
     env = fault_env(monkeypatch, "sleep", "3", mark)  # the k=3 run hangs inside the app until killed
@@ -47,7 +33,7 @@ def test_dask_kill_9_mid_batch_leaves_no_half_row_and_rerun_completes(tmp_path, 
     proc = cli_process(*args, env=env)
     wait_for("the k=2 row and the k=3 run mid-run", lambda: _n_rows(db) and mark.exists(), proc)
     hanging = int(mark.read_text())
-    group = _group_pids(proc.pid)
+    group = group_pids(proc.pid)
     # the batch, its Dask worker processes and the hanging run's process are all in the batch's group
     assert hanging in group and len(group) >= 4, group
     assert _staging(out), "the hanging run is mid-run: its staging folder exists"
@@ -77,7 +63,7 @@ def test_dask_ctrl_c_and_sigterm_record_nothing_and_clean_up(tmp_path, monkeypat
             "--workers", "1", *DASK]
     proc = cli_process(*args, env=env)
     wait_for("the run to be mid-run", mark.exists, proc)
-    assert int(mark.read_text()) in _group_pids(proc.pid) and _staging(out)
+    assert int(mark.read_text()) in group_pids(proc.pid) and _staging(out)
     if how == "ctrl-c":
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the batch, the nanny, the worker, the run
     else:
