@@ -86,3 +86,40 @@ def test_unreadable_databases(tmp_path):
     con.close()
     with pytest.raises(StoreError, match="newer singval"):
         ResultStore(newer)
+
+
+_OPEN_CHILD = """
+import signal, sys
+signal.signal(signal.SIGINT, signal.SIG_DFL)
+from singval.runs.batch.store import ResultStore, StoreError
+sys.stdout.write("ready\\n"); sys.stdout.flush()
+sys.stdin.read()  # released when the parent closes every pipe
+try:
+    ResultStore(sys.argv[1]).close()
+    print("opened")
+except StoreError as exc:
+    print("error:", exc)
+"""
+
+
+def test_new_store_opened_by_several_processes_at_once(tmp_path):
+    """Batches started together on a new --db all open it: switching a new file to WAL answers
+    "locked" at once, without SQLite's busy wait, to all but one of them (3 processes: 10 of 40 rounds
+    failed before the retry); the store retries it."""
+    import subprocess
+    import sys
+
+    for r in range(8):
+        db = tmp_path / f"r{r}.sqlite"
+        kids = [subprocess.Popen([sys.executable, "-c", _OPEN_CHILD, str(db)], stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE, text=True) for _ in range(4)]
+        for k in kids:  # all imported and waiting: the opens start together
+            assert k.stdout.readline().strip() == "ready"
+        for k in kids:
+            k.stdin.close()
+        outs = [k.stdout.read().strip() for k in kids]
+        assert [k.wait(timeout=120) for k in kids] == [0] * 4
+        assert outs == ["opened"] * 4, (r, outs)
+        con = sqlite3.connect(db)
+        assert con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        con.close()

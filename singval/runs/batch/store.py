@@ -219,7 +219,7 @@ class ResultStore:
 
     def _create_or_read_schema(self, conn: sqlite3.Connection) -> int | None:
         """WAL mode, then in one transaction: refuse a foreign or newer file, create what is missing."""
-        mode = conn.execute("PRAGMA journal_mode = WAL").fetchone()[0]
+        mode = self._journal_mode_wal(conn)
         if self.path != ":memory:" and str(mode).lower() != "wal":
             raise StoreError(f"{self.path}: cannot switch the database to WAL mode (got {mode!r}); "
                              "put it on a local file system")
@@ -246,6 +246,23 @@ class ResultStore:
             conn.execute("ROLLBACK")
             raise
         return version
+
+    def _journal_mode_wal(self, conn: sqlite3.Connection) -> str:
+        """Switch to WAL mode, waiting up to ``timeout`` for another process that is doing the same.
+
+        SQLite answers "database is locked" at once, without its busy handler, when two connections
+        switch a new file to WAL together (measured: 10 of 40 rounds of three processes opening one
+        new store failed within 2 ms); so the switch is retried here until the timeout.
+        """
+        deadline = time.monotonic() + self.timeout
+        while True:
+            try:
+                return str(conn.execute("PRAGMA journal_mode = WAL").fetchone()[0])
+            except sqlite3.OperationalError as exc:
+                low = str(exc).lower()
+                if ("locked" not in low and "busy" not in low) or time.monotonic() >= deadline:
+                    raise
+                time.sleep(0.005)
 
     def _version(self, row: Any) -> int | None:
         if row is None:
