@@ -57,6 +57,7 @@ FORBIDDEN: dict[str, set[str]] = {
     "singval.view": MATHS | {"singval.runs", "singval.cli", "singval.apps", "singval.solvers"},
     "singval.errors": {"singval"},  # the base of everything: imports no other singval module
     "singval.atomic": {"singval"},
+    "singval.interrupts": {"singval"},  # stop requests: standard library only, every layer may call checkpoint()
 }
 
 

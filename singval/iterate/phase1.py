@@ -15,6 +15,7 @@ from typing import Literal
 
 import numpy as np
 
+from singval import interrupts
 from singval.atoms.sigma_min import SigmaMin
 from singval.errors import InfeasibleError, SolverError
 from singval.iterate.driver import OK, Driver
@@ -133,6 +134,7 @@ class Phase1:
         best = np.inf
         history: list[float] = []
         for it in range(self.max_iters):
+            interrupts.checkpoint()
             try:
                 info, _ = d.one("phase1", it, session=self._session_for_phase1())
             except SolverError as exc:

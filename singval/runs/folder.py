@@ -18,7 +18,8 @@ from pathlib import Path
 
 from singval.errors import ConfigError, OutputError
 
-__all__ = ["DISK_ERRNOS", "MARKER", "StagedFolder", "check_destination", "output_error", "remove_dead_staging"]
+__all__ = ["DISK_ERRNOS", "MARKER", "StagedFolder", "check_destination", "discard_own_staging", "output_error",
+           "remove_dead_staging"]
 
 log = logging.getLogger(__name__)
 
@@ -84,6 +85,28 @@ def remove_dead_staging(out: Path, keep: Path | None = None) -> list[Path]:
     return gone
 
 
+def discard_own_staging(out: Path) -> list[Path]:
+    """Remove the staging folders of ``out`` that this process created (an interrupt before it got hold of one).
+
+    Returns
+    -------
+    list of Path
+        The folders removed.
+    """
+    out = Path(out).absolute()
+    me = f"staged by pid {os.getpid()} {_pid_start(os.getpid())}"
+    mine = []
+    for p in out.parent.glob(f".{out.name}.partial-*"):
+        try:
+            ours = me in (p / MARKER).read_text(encoding="utf-8")
+        except OSError:
+            continue
+        if ours:
+            shutil.rmtree(p, ignore_errors=True)
+            mine.append(p)
+    return mine
+
+
 def _is_run_folder(p: Path) -> bool:
     return (p / MARKER).is_file() or (p / "result.json").is_file()
 
@@ -137,7 +160,15 @@ class StagedFolder:
             if self.path.is_dir():
                 self.discard()
             raise output_error(self.out, exc) from None
-        remove_dead_staging(self.out, keep=self.path)
+        except BaseException:  # Ctrl-C / SIGTERM while staging: leave no folder behind
+            if self.path.is_dir():
+                self.discard()
+            raise
+        try:
+            remove_dead_staging(self.out, keep=self.path)
+        except BaseException:
+            self.discard()
+            raise
 
     def discard(self) -> None:
         """Delete the staging folder (after a failure or interruption)."""

@@ -20,10 +20,11 @@ from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 
+from singval import interrupts
 from singval.config import config_dict, key_lines, load_config
 from singval.errors import ConfigError, InfeasibleError, SingvalError, SolverError
 from singval.names import RunStatus
-from singval.runs.folder import DISK_ERRNOS, StagedFolder, check_destination, output_error
+from singval.runs.folder import DISK_ERRNOS, StagedFolder, check_destination, discard_own_staging, output_error
 from singval.runs.progress import Reporter
 
 if TYPE_CHECKING:  # the models load with the first config (singval.config is lazy about them)
@@ -236,7 +237,11 @@ def run_config(
     except ConfigError as exc:
         return _invalid(str(exc), name)
 
-    stage = StagedFolder(out_dir)
+    try:
+        stage = StagedFolder(out_dir)
+    except KeyboardInterrupt:  # landed after the folder was made, before it was handed over
+        discard_own_staging(out_dir)
+        raise
     reporter: Reporter | None = None
     committed = False
     try:
@@ -269,6 +274,7 @@ def run_config(
         reporter.close()
         reporter = None
         write_json(stage.path / "result.json", record)
+        interrupts.checkpoint()  # a Ctrl-C lost on the way (in a finaliser) stops the run before it publishes
         final = stage.commit(force)
         committed = True
     except _BadInput as exc:
@@ -281,13 +287,18 @@ def run_config(
         log.debug("run %s aborted:\n%s", name, traceback.format_exc())
         raise
     finally:
-        if reporter is not None:
-            reporter.close()
-        if not committed:
-            stage.discard()
+        _close(reporter, None if committed else stage)
     summary = {k: record.get(k) for k in ("status", "objective", "iterations", "certificate", "solver", "totals")}
     return RunOutcome(status=status, exit_code=EXIT_CODES[status], out_dir=final, message=message, name=name,
                       summary=summary)
+
+
+def _close(reporter: Reporter | None, unfinished: StagedFolder | None) -> None:
+    """Close the run's log and discard its staging folder unless it was committed (``unfinished`` None)."""
+    if reporter is not None:
+        reporter.close()
+    if unfinished is not None:
+        unfinished.discard()
 
 
 class _BadInput(Exception):

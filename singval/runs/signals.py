@@ -8,15 +8,22 @@ children inherit that, so nothing in singval relies on the inherited SIGINT disp
 - :func:`stop_on_signals` turns SIGTERM (and SIGHUP, unless ignored as under ``nohup``) into
   ``KeyboardInterrupt`` for its duration, so ``kill PID`` unwinds like Ctrl-C: staging folders are
   removed, no row is written for an unfinished run, exit code 130.
+
+Every stop also goes through :func:`raise_interrupt`, which records it in :mod:`singval.interrupts` before
+raising: an interrupt that lands in a finaliser or a ctypes callback (numba loading a kernel) is dropped by
+Python, and the loops' :func:`singval.interrupts.checkpoint` raises it again.
 """
 
 from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from typing import Any
+
+from singval import interrupts
 
 __all__ = ["STOP_SIGNALS", "interrupt_in", "interrupts_unwrapped", "raise_interrupt", "restore_interrupt",
            "stop_on_signals"]
@@ -26,8 +33,26 @@ STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
 
 def raise_interrupt(signum: int, frame: Any) -> None:
-    """Signal handler: raise ``KeyboardInterrupt`` in the main thread (names the signal)."""
-    raise KeyboardInterrupt(signal.Signals(signum).name)
+    """Signal handler: record the stop (:mod:`singval.interrupts`), raise ``KeyboardInterrupt`` (names the signal).
+
+    While numba compiles or loads a kernel (its compiler lock is held) the stop is only recorded: raised there, it
+    lands in llvmlite's ctypes callbacks, which drop it, and can leave LLVM half-done. The next checkpoint raises it.
+    """
+    name = signal.Signals(signum).name
+    interrupts.request(name)
+    if _numba_compiling():
+        return
+    raise KeyboardInterrupt(name)
+
+
+def _numba_compiling() -> bool:
+    """Whether this thread holds numba's compiler lock (False when numba was never imported)."""
+    lock_module = sys.modules.get("numba.core.compiler_lock")
+    lock = getattr(lock_module, "global_compiler_lock", None)
+    try:
+        return bool(lock is not None and lock.is_locked())
+    except Exception:  # a numba without is_locked(): raise as usual
+        return False
 
 
 def restore_interrupt() -> None:
@@ -35,7 +60,8 @@ def restore_interrupt() -> None:
 
     For processes whose parent stops them (a batch's runs): call once, from the main thread.
     """
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    interrupts.clear()
+    signal.signal(signal.SIGINT, raise_interrupt)
     signal.signal(signal.SIGTERM, raise_interrupt)
 
 
@@ -73,22 +99,29 @@ def stop_on_signals() -> Iterator[None]:
     """SIGTERM (and SIGHUP unless ignored) raise ``KeyboardInterrupt`` inside the block.
 
     A no-op outside the main thread (signal handlers can only be set there). SIGINT is left as
-    inherited: a job started with ``&`` or ``nohup`` keeps ignoring it, as its user asked.
+    inherited: a job started with ``&`` or ``nohup`` keeps ignoring it, as its user asked; when it has
+    Python's default (``KeyboardInterrupt``) it goes through :func:`raise_interrupt` too, so it is recorded.
+    A stop recorded in the block and lost on the way is raised at the block's end.
     """
     if threading.current_thread() is not threading.main_thread():
         with interrupts_unwrapped():
             yield
         return
     old: dict[int, Any] = {}
-    for sig in STOP_SIGNALS:
+    for sig in (*STOP_SIGNALS, signal.SIGINT):
         current = signal.getsignal(sig)
         if sig == signal.SIGHUP and current == signal.SIG_IGN:
             continue  # nohup: hang-ups are meant to be ignored
+        if sig == signal.SIGINT and current is not signal.default_int_handler:
+            continue  # ignored (a background job) or someone else's handler: left alone
         old[sig] = current
         signal.signal(sig, raise_interrupt)
+    interrupts.clear()
     try:
         with interrupts_unwrapped():
             yield
+            interrupts.checkpoint()
     finally:
+        interrupts.clear()
         for signum, handler in old.items():
             signal.signal(signum, handler if handler is not None else signal.SIG_DFL)

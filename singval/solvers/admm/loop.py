@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from singval import interrupts
 from singval.errors import SolverError
 from singval.solvers.admm import kernels
 from singval.solvers.admm.accel import Anderson
@@ -211,6 +212,7 @@ class AdmmLoop:
             self._step(run)
             if it % self.opt.check_every and it < run.max_iters:
                 continue
+            interrupts.checkpoint()  # every check_every iterations: a stop request lost in a finaliser
             if self._check(run, it):
                 return "optimal", it
         return "optimal_inaccurate", it
