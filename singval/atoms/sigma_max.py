@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+
 import cvxpy as cp
 import numpy as np
 
@@ -29,8 +31,19 @@ class SigmaMax(MatrixStackAtom):
         super().validate_arguments()
 
     def numeric(self, values: list[np.ndarray]) -> np.ndarray:
-        A = np.asarray(values[0], dtype=float)
-        return np.linalg.svd(A, compute_uv=False)[..., 0]
+        """σmax of the value, shape ``()`` or ``(m,)``; the last one is remembered by content.
+
+        CVXPY evaluates the atom once per constraint and per ``value`` read, and the loop's bound check reads
+        every constraint's violation after each step: a stack of m matrices was SVD'd four times per check.
+        """
+        A = np.ascontiguousarray(values[0], dtype=float)
+        key = (A.shape, hashlib.blake2b(A.tobytes(), digest_size=16).digest())
+        memo: tuple[object, np.ndarray] | None = getattr(self, "_numeric_memo", None)
+        if memo is not None and memo[0] == key:
+            return memo[1].copy()
+        out: np.ndarray = np.linalg.svd(A, compute_uv=False)[..., 0]
+        self._numeric_memo = (key, out)
+        return out.copy()
 
     def __le__(self, other: object) -> cp.constraints.Inequality:
         check_bound(other, "sigma_max", "<=")

@@ -76,8 +76,9 @@ class Rewriter:
     anchor_mode : {"constant", "parameter"}
         How anchors enter the rewritten problem.
     objective_scale : float
-        Factor on the rewritten objective (a first-order solver's convergence
-        depends on it); solution values are unchanged, objective values scale.
+        Factor on the rewritten main objective (a first-order solver's convergence
+        depends on it; not on phase-I's, :meth:`scale_of`); solution values are unchanged,
+        objective values scale.
     """
 
     problem: cp.Problem
@@ -156,6 +157,15 @@ class Rewriter:
         """Phase-I slack variables (one per ``sigma_min`` atom), after a rewrite."""
         return [e.slack for e in self._expansions.values() if e.slack is not None]
 
+    def scale_of(self, phase1: bool) -> float:
+        """The factor on the rewritten objective: :attr:`objective_scale`, or 1 for phase-I.
+
+        Phase-I minimises a sum of slacks, which is already of the order of the number of cones (the
+        scale makes up for energies normalised to total volume 1); scaled by it too, SCS took 13,000
+        iterations for the first phase-I solve of the bsi bar (336 tets), 1,350 unscaled (decision 7).
+        """
+        return 1.0 if phase1 else self.objective_scale
+
     # --------------------------------------------------------------- rewrite
     def rewrite(self, phase1: bool = False, min_lmi: MinLmiHook | None = None, margin: float = 0.0) -> cp.Problem:
         """The plain CVXPY problem for the anchors' current values.
@@ -196,8 +206,9 @@ class Rewriter:
             slack_terms = [cp.sum(e.slack) for e in self._expansions.values() if e.slack is not None]
             extra += [e.slack >= 0 for e in self._expansions.values() if e.slack is not None]
             obj = cp.Minimize(cp.sum(cp.hstack(slack_terms)) if slack_terms else cp.Constant(0.0))
-        if self.objective_scale != 1.0:
-            obj = type(obj)(self.objective_scale * obj.args[0])
+        scale = self.scale_of(phase1)
+        if scale != 1.0:
+            obj = type(obj)(scale * obj.args[0])
         prob = cp.Problem(obj, cons + extra)
         if self.anchor_mode == "parameter" and self._min_lmi is None and not self._margin:
             self._cached[phase1] = prob

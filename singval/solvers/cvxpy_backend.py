@@ -140,7 +140,7 @@ class CvxpySession(Session):
         t2 = time.perf_counter()
         t3 = solve_compiled(prob, data, chain, inverse, self.solver, self.options, self._caches[phase1],
                             warm_start=self.warm_start, verbose=self.verbose)
-        return step_info(prob, self.rewriter.objective_scale, rewrite_time=t1 - t0, compile_time=t2 - t1,
+        return step_info(prob, self.rewriter.scale_of(phase1), rewrite_time=t1 - t0, compile_time=t2 - t1,
                          solve_time=t3 - t2)
 
 

@@ -304,5 +304,5 @@ class DirectSession(Session):
         t2 = time.perf_counter()
         t3 = solve_compiled(comp.problem, data, comp.chain, comp.inverse, self.solver, self.options,
                             self._caches[phase1], warm_start=self.warm_start, verbose=self.verbose)
-        return step_info(comp.problem, self.rewriter.objective_scale, compile_time=t2 - t0, solve_time=t3 - t2,
+        return step_info(comp.problem, self.rewriter.scale_of(phase1), compile_time=t2 - t0, solve_time=t3 - t2,
                          extra={"direct": True})

@@ -148,3 +148,25 @@ def test_nan_values_and_unknown_solver_are_reported():
     prob = cp.Problem(cp.Minimize(cp.sum_squares(X - 2 * np.eye(3))), [sv.sigma_max(X) <= 1])
     with pytest.raises(SolverError, match="usable here"):
         sv.solve(prob, solver="NO_SUCH_SOLVER")
+
+
+def test_sigma_max_value_follows_its_argument_after_the_memo():
+    """``SigmaMax.numeric`` remembers its last value by content: a changed argument gives the new σmax (numpy SVD),
+    and the returned array is a copy (changing it does not change the next read)."""
+    import cvxpy as cp
+    import numpy as np
+
+    import singval as sv
+
+    rng = np.random.default_rng(3)
+    X = cp.Variable((5, 3, 3))
+    atom = sv.sigma_max(X)
+    for _ in range(3):
+        A = rng.normal(size=(5, 3, 3))
+        X.value = A
+        first = atom.value
+        assert np.allclose(first, np.linalg.svd(A, compute_uv=False)[:, 0], rtol=1e-14, atol=0)
+        first[:] = -1.0
+        assert np.allclose(atom.value, np.linalg.svd(A, compute_uv=False)[:, 0], rtol=1e-14, atol=0)
+    X.value = 2 * A  # same shape, new content
+    assert np.allclose(atom.value, 2 * np.linalg.svd(A, compute_uv=False)[:, 0], rtol=1e-14, atol=0)

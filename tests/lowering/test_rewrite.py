@@ -101,3 +101,23 @@ def test_loop_solves_reuse_the_variables_of_the_first_rewrite():
     assert rw.expansion(rw.atoms[0]).epigraph is t_var  # created once
     with pytest.raises(KeyError):
         _epigraphs(prob)["sv_t0"]  # the user's problem is not modified
+
+
+def test_objective_scale_multiplies_the_main_objective_not_phase1s_sum_of_slacks():
+    """Phase-I's objective is the plain sum of the slacks whatever ``objective_scale`` (SCS's n_cones scale on a
+    sum of slacks made the bsi bar's first phase-I solve take 13,000 SCS iterations instead of 1,350)."""
+    prob, X, T = _problem(m=3, seed=5)
+    rw = Rewriter(prob, objective_scale=7.0)
+    main, p1 = rw.rewrite(), rw.rewrite(phase1=True)
+    rng = np.random.default_rng(6)
+    X.value = rng.standard_normal((3, 3, 3))
+    for v in main.variables():
+        if v.name().startswith("sv_"):
+            v.value = np.abs(rng.standard_normal(v.shape))
+    slack = rw.slacks[0]
+    slack.value = np.array([0.25, 0.5, 1.5])
+    t = _epigraphs(main)["sv_t0"].value
+    expected_main = 7.0 * (np.sum((X.value - T) ** 2) + np.sum(t))  # the objective with sigma_max -> its epigraph
+    assert main.objective.value == pytest.approx(expected_main, rel=1e-12)
+    assert p1.objective.value == pytest.approx(2.25, rel=1e-12)
+    assert rw.scale_of(False) == 7.0 and rw.scale_of(True) == 1.0
