@@ -61,9 +61,13 @@ class Driver:
         self.prev_values: dict[int, np.ndarray] | None = anchored_values(rewriter)
 
     def one(self, phase: str, index: int, first_main: bool = False,
-            session: Session | None = None) -> tuple[StepInfo, IterationRecord]:
-        """Solve once with ``session`` (default the current one), re-anchor if it solved, record it."""
-        info = (session or self.session).solve(phase1=(phase == "phase1"))
+            session: Session | None = None, session_call: str = "solve") -> tuple[StepInfo, IterationRecord]:
+        """Solve once with ``session`` (default the current one), re-anchor if it solved, record it.
+
+        ``session_call="resume"``: continue the session's last solve instead (``Session.resume``).
+        """
+        ses = session or self.session
+        info = ses.resume() if session_call == "resume" else ses.solve(phase1=(phase == "phase1"))
         if first_main and info.status in INFEASIBLE:
             phase = "start"  # an infeasible first solve: the loop goes to phase-I
         t0 = time.perf_counter()

@@ -23,7 +23,7 @@ from singval.iterate.driver import Callback, Driver
 from singval.iterate.first_order import FirstOrderGuard
 from singval.iterate.main import MainPhase
 from singval.iterate.phase1 import Phase1, Phase1Mode
-from singval.iterate.points import certify_atoms, n_cones
+from singval.iterate.points import certify_atoms, n_cones, n_elements
 from singval.iterate.rescue import polish as polish_step
 from singval.iterate.rescue import polish_solver, rescue_solver
 from singval.iterate.result import Result
@@ -59,6 +59,7 @@ def solve(
     objective_scale: float | Literal["auto"] = "auto",
     warm_start: bool = False,
     polish: str | None = "auto",
+    rescue: bool = True,
     verbose: bool = False,
     callback: Callback | None = None,
     progress: bool | None = None,
@@ -117,7 +118,12 @@ def solve(
         ``capabilities.rescue_solver`` (SINGVAL_ADMM: Clarabel). Likewise when a backend that declares
         ``gives_up_infeasible`` reports ``infeasible_inaccurate`` on its first solve from a start that meets
         the bounds. Phase-I is solved by the main session, or by a session of the backend it names
-        (``Session.phase1_solver()``; SINGVAL_ADMM: Clarabel for small or eqc problems).
+        (``Session.phase1_solver()``; SINGVAL_ADMM: Clarabel for eqc problems).
+    rescue : bool
+        Redo a rejected step (the polish or rescue solver, or a resume in the backend; see ``polish``). False: just
+        go back to the last point that met the bounds, for a caller that only needs a feasible point (the
+        parameterisation's local repair: measured on bunny-40k, Clarabel redid five regional steps of
+        2.5k–6k tets in 105 s of a 120 s phase-I).
     verbose : bool
         Solver output.
     callback : callable, optional
@@ -162,8 +168,9 @@ def solve(
         polish_name = polish_solver(polish, caps, preset)
         guard = (FirstOrderGuard(setup.backend, setup.options) if setup.backend.bound_margin(setup.options) > 0
                  else None)
-        main = MainPhase(driver, p1, max_iters, rescue_solver(polish_name, caps, setup.name),
-                         caps.gives_up_infeasible, guard)
+        redo = rescue_solver(polish_name, caps, setup.name, n_elements(setup.rewriter)) if rescue else None
+        main = MainPhase(driver, p1, max_iters, redo, caps.gives_up_infeasible, guard,
+                         resumes=caps.resumes and rescue, first_order=caps.first_order)
         main.run()
         if polish_name is not None and not main.polished and main.good is not None \
                 and main.status in ("converged", "max_iters", "stopped"):

@@ -5,13 +5,14 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
+from singval.atoms.sigma_max import SigmaMax
 from singval.atoms.sigma_min import SigmaMin
 from singval.iterate.result import AtomCertificate
 from singval.lowering.rewrite import Rewriter
 from singval.rotations import project_to_rotations
 
-__all__ = ["Point", "INACCURATE_VIOLATION_RTOL", "n_cones", "anchored_values", "reanchor", "step_size", "snapshot",
-           "restore", "go_back", "certify_atoms", "breaks_bounds", "fallback_point"]
+__all__ = ["Point", "INACCURATE_VIOLATION_RTOL", "n_cones", "n_elements", "anchored_values", "reanchor", "step_size",
+           "snapshot", "restore", "go_back", "certify_atoms", "breaks_bounds", "fallback_point"]
 
 #: variable id -> a copy of its value (``None`` for a variable without one)
 Point = dict[int, np.ndarray | None]
@@ -23,6 +24,11 @@ INACCURATE_VIOLATION_RTOL = 1e-4
 def n_cones(rewriter: Rewriter) -> int:
     """Number of singular-value matrices (d×d blocks) of the rewriter's atoms."""
     return int(sum(np.prod(a.args[0].shape[:-2], dtype=int) for a in rewriter.atoms))
+
+
+def n_elements(rewriter: Rewriter) -> int:
+    """Matrices in the largest singular-value atom (the mesh's elements for a map's atoms); 0 without atoms."""
+    return max((int(np.prod(a.args[0].shape[:-2], dtype=int)) for a in rewriter.atoms), default=0)
 
 
 def anchored_values(rewriter: Rewriter) -> dict[int, np.ndarray]:
@@ -76,18 +82,35 @@ def go_back(problem: cp.Problem, rewriter: Rewriter, point: Point) -> None:
     reanchor(rewriter, anchored_values(rewriter))
 
 
-def certify_atoms(problem: cp.Problem, rewriter: Rewriter) -> AtomCertificate | None:
-    """σ range of every atom's argument by numpy SVD, flips of the ``sigma_min`` ones, worst constraint violation."""
-    smax, smin, flips = [], [], 0
-    for atom in rewriter.atoms:
+def _singular_values(atoms: list[SigmaMax | SigmaMin]) -> dict[int, np.ndarray] | None:
+    """Each atom's singular values by numpy SVD (``id(atom)`` -> shape (..., d)); None if a value is unset."""
+    out: dict[int, np.ndarray] = {}
+    for atom in atoms:
         val = atom.args[0].value
         if val is None:
             return None
-        sv = np.linalg.svd(np.asarray(val, dtype=float), compute_uv=False)
+        if id(atom) not in out:
+            out[id(atom)] = np.linalg.svd(np.asarray(val, dtype=float), compute_uv=False)
+    return out
+
+
+def certify_atoms(problem: cp.Problem, rewriter: Rewriter,
+                  svals: dict[int, np.ndarray] | None = None) -> AtomCertificate | None:
+    """σ range of every atom's argument by numpy SVD, flips of the ``sigma_min`` ones, worst constraint violation.
+
+    ``svals``: the atoms' singular values when the caller has them (:func:`_singular_values`).
+    """
+    if svals is None:
+        svals = _singular_values(list(rewriter.atoms))
+        if svals is None:
+            return None
+    smax, smin, flips = [], [], 0
+    for atom in rewriter.atoms:  # svals holds every atom, each with a value (else it is None)
+        sv = svals[id(atom)]
         smax.append(sv[..., 0].max())
         smin.append(sv[..., -1].min())
         if isinstance(atom, SigmaMin):
-            flips += int(np.sum(np.linalg.det(np.asarray(val, dtype=float)) < 0))
+            flips += int(np.sum(np.linalg.det(np.asarray(atom.args[0].value, dtype=float)) < 0))
     violations = []
     for con in problem.constraints:
         try:
@@ -104,13 +127,67 @@ def certify_atoms(problem: cp.Problem, rewriter: Rewriter) -> AtomCertificate | 
     )
 
 
+def _atoms_in(expr: object) -> list[SigmaMax | SigmaMin]:
+    """The singular-value atoms in the expression tree of ``expr`` (a constraint or an expression)."""
+    found: list[SigmaMax | SigmaMin] = []
+    stack = list(getattr(expr, "args", []))
+    while stack:
+        node = stack.pop()
+        if isinstance(node, (SigmaMax, SigmaMin)):
+            found.append(node)
+        stack.extend(getattr(node, "args", []))
+    return found
+
+
+def _element_scale(con: cp.Constraint, shape: tuple[int, ...], fallback: float,
+                   svals: dict[int, np.ndarray] | None = None) -> np.ndarray | float:
+    """Per-entry scale of ``con``'s violation: the σmax of the element each entry bounds, shape ``shape``.
+
+    A constraint on a stack of matrices (``σmax(A_j) <= k σmin(A_j)``, shape (m,)) is judged per element, so a
+    crushed element (σ ~ 1e-3 of the median) counts as much as a large one; a constraint whose entries do not
+    match its atoms' stacks (a sum, a scalar) keeps ``fallback`` (``max(1, σmax)`` over all atoms).
+    """
+    scales = []
+    for atom in _atoms_in(con):
+        val = atom.args[0].value
+        if val is None:
+            continue
+        known = svals.get(id(atom)) if svals is not None else None
+        s = (known if known is not None else np.linalg.svd(np.asarray(val, dtype=float), compute_uv=False))[..., 0]
+        if s.shape == shape:
+            scales.append(s)
+    if not scales:
+        return fallback
+    scale: np.ndarray = np.maximum(np.max(scales, axis=0), np.finfo(float).tiny)
+    return scale
+
+
 def breaks_bounds(problem: cp.Problem, rewriter: Rewriter, rtol: float = INACCURATE_VIOLATION_RTOL) -> float | None:
-    """The constraint violation of the current point (re-anchored atoms) if it exceeds ``rtol · max(1, σmax)``."""
-    cert = certify_atoms(problem, rewriter)
+    """The worst relative bound violation of the current point (re-anchored atoms), if it exceeds ``rtol``.
+
+    Each entry of a constraint that holds a singular-value atom is measured against the σmax of the element
+    it bounds (:func:`_element_scale`), as the certificate ``σmax/σmin <= k (1 + rtol)`` does; other
+    constraints against ``max(1, σmax)`` over all atoms. Returns ``violation / scale`` of the worst entry.
+    """
+    svals = _singular_values(list(rewriter.atoms))  # one SVD per atom, shared by the certificate and the scales
+    if svals is None:
+        return None
+    cert = certify_atoms(problem, rewriter, svals)
     if cert is None:
         return None
-    scale = max(1.0, cert.sigma_max) if np.isfinite(cert.sigma_max) else 1.0
-    return cert.max_violation if cert.max_violation > rtol * scale else None
+    fallback = max(1.0, cert.sigma_max) if np.isfinite(cert.sigma_max) else 1.0
+    worst = 0.0
+    for con in problem.constraints:
+        try:
+            v = con.violation()
+        except (ValueError, TypeError):
+            continue
+        if v is None or not np.size(v):
+            continue
+        v = np.asarray(v, dtype=float)
+        scale = _element_scale(con, v.shape, fallback, svals) if _atoms_in(con) else fallback
+        worst = max(worst, float(np.max(v / scale)))
+    return worst if worst > rtol else None
 
 
 def fallback_point(problem: cp.Problem, rewriter: Rewriter, good: Point | None, start: Point | None) -> Point | None:

@@ -8,14 +8,17 @@ from __future__ import annotations
 
 import logging
 
+import numpy as np
+
 from singval.errors import SolverError
 from singval.iterate.driver import OK, Driver
-from singval.iterate.points import Point, go_back, n_cones
+from singval.iterate.points import Point, breaks_bounds, go_back, n_cones
+from singval.iterate.result import IterationRecord
 from singval.solvers.base import Capabilities, StepInfo
 from singval.solvers.presets import preset_options
 from singval.solvers.registry import get_backend
 
-__all__ = ["polish_solver", "rescue_solver", "polish", "step_back"]
+__all__ = ["polish_solver", "rescue_solver", "polish", "step_back", "resume"]
 
 log = logging.getLogger("singval")
 
@@ -27,9 +30,15 @@ def polish_solver(polish: str | None, caps: Capabilities, preset: str) -> str | 
     return None if polish is None else str(polish).upper()
 
 
-def rescue_solver(polish_name: str | None, caps: Capabilities, name: str) -> str | None:
-    """The solver that redoes a step the loop did not accept: the polish solver, else the backend's rescue."""
-    rescue = polish_name or caps.rescue_solver
+def rescue_solver(polish_name: str | None, caps: Capabilities, name: str, n_elements: int = 0) -> str | None:
+    """The solver that redoes a step the loop did not accept: the polish solver, else the backend's rescue.
+
+    The backend's ``rescue_solver`` only up to its ``rescue_max_elements`` (``n_elements``: matrices in the
+    problem's largest singular-value atom); above, None (the loop resumes the step or steps back).
+    """
+    rescue = polish_name
+    if rescue is None and (caps.rescue_max_elements is None or n_elements <= caps.rescue_max_elements):
+        rescue = caps.rescue_solver
     return rescue if rescue != name else None
 
 
@@ -66,3 +75,23 @@ def step_back(driver: Driver, point: Point, rescue: str | None, index: int, mess
     go_back(driver.problem, driver.rewriter, point)
     log.warning(message)
     return message if rescue is None else polish(driver, rescue, index, point, message)
+
+
+def resume(driver: Driver, anchors_before: list[np.ndarray], index: int) -> tuple[StepInfo, IterationRecord] | None:
+    """Continue step ``index`` in the current session from where it stopped (``Session.resume``).
+
+    The anchors go back to those the step used (``anchors_before``); the variables still hold its point.
+    Returns the resumed step if it solved and its point meets the bounds (:func:`breaks_bounds`), else None
+    (the caller then steps back).
+    """
+    for anchor, value in zip(driver.rewriter.anchors, anchors_before, strict=True):
+        anchor.value = value
+    log.info("iteration %d: resuming the step in %s", index, driver.solver_name)
+    try:
+        info, rec = driver.one("main", index, session_call="resume")
+    except SolverError as exc:
+        log.warning("resuming iteration %d failed (%s)", index, exc)
+        return None
+    if info.status not in OK or breaks_bounds(driver.problem, driver.rewriter) is not None:
+        return None
+    return info, rec

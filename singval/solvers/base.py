@@ -39,6 +39,14 @@ class Capabilities:
         Its ``infeasible_inaccurate`` means it stopped (an iteration cap with a large primal residual),
         not that the problem is infeasible: from a start that meets the bounds the loop redoes that step
         with ``rescue_solver`` instead of going to phase-I.
+    rescue_max_elements : int or None
+        ``rescue_solver`` redoes steps only of problems with at most this many elements (matrices in the
+        largest singular-value atom); None: of every size. Above it the loop resumes the step (``resumes``),
+        else goes back to the last point that met the bounds.
+    resumes : bool
+        Its sessions can continue a solve that stopped at its iteration cap from where it stopped
+        (:meth:`Session.resume`, same anchors); the loop does so once for a rejected step that
+        ``rescue_solver`` does not take.
     """
 
     phase1: bool = True
@@ -47,6 +55,8 @@ class Capabilities:
     polish_solver: str | None = None
     rescue_solver: str | None = None
     gives_up_infeasible: bool = False
+    rescue_max_elements: int | None = None
+    resumes: bool = False
 
 
 @dataclass
@@ -94,6 +104,14 @@ class Session(ABC):
         The loop then opens one session of that backend (default preset) on the same rewriter for phase-I.
         """
         return None
+
+    def resume(self) -> StepInfo:
+        """Continue the last solve from where it stopped, for the anchors' current values (those it used).
+
+        Only for backends that declare ``Capabilities.resumes``; the variables must still hold the last
+        solve's point.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not resume a solve (Capabilities.resumes)")
 
 
 class Backend(ABC):

@@ -52,22 +52,25 @@ def distortions_from_vtu(folder: Path) -> np.ndarray:
 
 def test_scs_at_default_certifies_the_bar_it_missed_without_the_margin(tmp_path, monkeypatch):
     """bar_aaap_bcd at 15 x 2 x 2 with SCS at its default preset (eps 1e-5). Without the first-order margin
-    (bounds not tightened, steps not checked: the code before issue 16) SCS's map breaks bcd(2) by 2.6e-4
-    relative (2.000526) and the run is bound_violated; with it the run certifies (1.99849). Both by numpy SVD."""
+    (bounds not tightened: the code before issue 16) SCS's map broke bcd(2) by 2.6e-4 relative (2.000526) and the
+    run was bound_violated; since the loop judges every first-order step by SVD (issue 15) that step is not kept:
+    the run goes back to the last certified iterate and stalls there. With the margin no step is rejected and the
+    run certifies (1.99849). Both by numpy SVD."""
     from singval.solvers.cvxpy_backend import CvxpyBackend
 
     with monkeypatch.context() as mp:
         mp.setattr(CvxpyBackend, "bound_margin", lambda self, options: 0.0)
         before = run_config(CONFIGS / "bar_aaap_bcd.yaml", out=tmp_path / "before", solver="SCS",
                             overrides=SMALL_BAR, quiet=True)
-    assert before.status == "bound_violated" and before.exit_code == 3, before.message
-    d_before = distortions_from_vtu(tmp_path / "before")
-    assert d_before.max() > 2.0 * (1 + 1e-4)  # above the certificate's tolerance, not only above 2
+    res_before = json.loads((tmp_path / "before" / "result.json").read_text())
+    assert res_before["extra"]["loop_status"] == "stalled", before.message  # a step broke the bound: rejected
+    assert before.status == "certified" and distortions_from_vtu(tmp_path / "before").max() <= 2.0 * (1 + 1e-4)
 
     after = run_config(CONFIGS / "bar_aaap_bcd.yaml", out=tmp_path / "after", solver="SCS", overrides=SMALL_BAR,
                        quiet=True)
     assert after.status == "certified" and after.exit_code == 0, after.message
     res = json.loads((tmp_path / "after" / "result.json").read_text())
+    assert res["extra"]["loop_status"] != "stalled"
     assert res["solver"]["name"] == "SCS" and res["config"]["solver"]["tolerance"] == "default"
     d_after = distortions_from_vtu(tmp_path / "after")
     assert d_after.max() <= 2.0

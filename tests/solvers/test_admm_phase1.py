@@ -133,13 +133,16 @@ def test_truly_infeasible_bcd_raises_with_the_slack_like_clarabel():
     assert slacks["SINGVAL_ADMM"] == pytest.approx(slacks["CLARABEL"], rel=1e-2)
 
 
-def test_auto_phase1_sends_small_problems_to_clarabel():
-    """SINGVAL_ADMM's default phase-I rule: below PHASE1_ADMM_MIN_ELEMENTS tets, Clarabel (a CVXPY compile)."""
+@pytest.mark.parametrize("min_elements, in_admm", [(None, True), (10**6, False)])
+def test_auto_phase1_follows_the_crossover(min_elements, in_admm):
+    """SINGVAL_ADMM's default phase-I rule: in the ADMM from PHASE1_ADMM_MIN_ELEMENTS elements (0 since the measured
+    crossover: every size), below it Clarabel (a CVXPY compile, compile_time > 0); certified by SVD either way."""
     from singval.solvers.admm.backend import PHASE1_ADMM_MIN_ELEMENTS
 
     fmap, prob = twisted_bar(1.6, 100.0)
-    assert len(fmap.T) < PHASE1_ADMM_MIN_ELEMENTS
-    res = sv.solve(prob, solver="SINGVAL_ADMM", phase1="always", max_iters=1)
+    assert len(fmap.T) >= PHASE1_ADMM_MIN_ELEMENTS and len(fmap.T) < 10**6  # 24 tets: the default rule's side
+    opts = {} if min_elements is None else {"phase1_min_elements": min_elements}
+    res = sv.solve(prob, solver="SINGVAL_ADMM", phase1="always", max_iters=1, solver_options=opts)
     p1 = [r for r in res.iterations if r.phase == "phase1"]
-    assert p1 and all(r.compile_time > 0.0 for r in p1)
+    assert p1 and all((r.compile_time == 0.0) is in_admm for r in p1)
     assert bcd_distortion(fmap)[0] <= 1.6 * (1 + 1e-4)

@@ -92,7 +92,8 @@ def _phase1_solver(phase1_solver: str | None, solver: str | None) -> tuple[str, 
     """The regional phase-I's solver and options.
 
     SINGVAL_ADMM asked for: its own phase-I on every region. None: after SINGVAL_ADMM, SINGVAL_ADMM with its
-    ``"auto"`` rule (Clarabel for small regions), else Clarabel.
+    ``"auto"`` rule (its own phase-I on regions of at least ``PHASE1_ADMM_MIN_ELEMENTS`` tets, 0: all), else
+    Clarabel.
     """
     if phase1_solver:
         name = phase1_solver.upper()
@@ -202,8 +203,8 @@ def parameterize(
         Most re-anchoring iterations for ``f_our`` / ``f_init`` / each regional phase-I (:func:`feasible_start`).
     phase1_solver : str, optional
         Solver of the regional phase-I problems ("SINGVAL_ADMM": the ADMM's own phase-I on every region).
-        Default: after SINGVAL_ADMM, SINGVAL_ADMM's automatic choice (its phase-I on large regions, Clarabel
-        on small ones), else Clarabel.
+        Default: after SINGVAL_ADMM, SINGVAL_ADMM's automatic choice (its phase-I from
+        ``PHASE1_ADMM_MIN_ELEMENTS`` tets, now every region), else Clarabel.
     tol : float, optional
         Relative objective decrease that stops the loop (default: per solver).
     preset : {"low", "default", "high"}
@@ -297,9 +298,12 @@ def parameterize(
     fixed_err = float(np.max(np.abs(U[verts, axes] - vals))) if verts.size else 0.0
     corners = cb.corners
     status = CERTIFIED if cert.ok and cert.flips == 0 else BOUND_VIOLATED
-    # iterations: re-anchoring solves of each stage, the Clarabel steps that finish SINGVAL_ADMM's work included
-    main = [r for r in rows.rows if r.get("stage") == "dirichlet" and r.get("phase") in ("main", "polish")]
-    init_main = [r for r in rows.rows if r.get("stage") == "init" and r.get("phase") in ("main", "polish")]
+    # iterations: re-anchoring steps of each stage, the Clarabel steps that finish SINGVAL_ADMM's work included; a
+    # step resumed in the ADMM (Session.resume) is recorded twice under one index and counted once
+    main = {(r.get("phase"), r.get("index")) for r in rows.rows
+            if r.get("stage") == "dirichlet" and r.get("phase") in ("main", "polish")}
+    init_main = {(r.get("phase"), r.get("index")) for r in rows.rows
+                 if r.get("stage") == "init" and r.get("phase") in ("main", "polish")}
     extra = {
         "model": prep.name, "k": float(k), "f_init": f_init, "f_our": f_our,
         "f_harmonic": prep.info["harmonic"]["energy"],

@@ -210,12 +210,14 @@ def _repair_to(full: SimplicialMap, U: NDArray[np.float64], k: float, fixed: tup
             info["solves"] += 1
             if progress is not None:
                 row = rec.to_dict()
-                row.update(stage="phase1", phase="repair", region_tets=int(region.sum()), rings=r, bound=k)
+                row.update(stage="phase1", phase="repair", solve_phase=row.get("phase"), region_tets=int(region.sum()),
+                           region=len(info["region_tets"]) - 1, rings=r, bound=k)
                 progress(row)
 
         try:
+            # rescue=False: a rejected regional step goes back to phase-I's point, which is all a repair needs
             solve(prob, solver=solver, max_iters=main_iters, phase1="always", phase1_max_iters=phase1_max_iters,
-                  callback=cb, solver_options=solver_options)
+                  callback=cb, solver_options=solver_options, rescue=False)
         except (InfeasibleError, SolverError) as exc:
             slack = getattr(exc, "slack", None)
             cand = _merged(U, sub_verts, fmap)

@@ -22,9 +22,18 @@ _OPTION_NAMES = set(AdmmOptions.__dataclass_fields__)
 
 
 #: below this many elements phase-I goes to Clarabel when ``phase1_solver="auto"`` (docs/architecture.md
-#: decision 17). Measured on a 3,917-tet bunny region (k = 400): Clarabel reached the optimum (slack 0.026)
-#: in 66 s, the ADMM slack 0.10 in 1,500 iterations (40 s), so small regions stay with Clarabel.
-PHASE1_ADMM_MIN_ELEMENTS = 10_000
+#: decision 17). 0: the ADMM's phase-I at every size. Measured per regional phase-I of the cube repair
+#: (benchmarks/results/phase1_crossover.md, frog-brain and frog-lung, 37-3,087 tets, load 8.3-8.5): Clarabel
+#: 18x slower (median) under 250 tets, 31-57x at 250-4k tets, slower on every region; whole repairs 1.6-4.5 s
+#: with the ADMM vs 3.4-21 s. (It was 10,000, from one 3,917-tet bunny region where Clarabel reached a lower slack.)
+PHASE1_ADMM_MIN_ELEMENTS = 0
+#: above this many elements a step the loop rejects is not redone with Clarabel (``Capabilities.rescue_max_elements``)
+#: but resumed in the ADMM (docs/architecture.md decision 16). Measured Clarabel redos of one parameterisation step:
+#: 15-23 s at 4.6k-6k tets, 110 s at 13.8k (airplane); at 25.7k (frog-heart) over 15 min, stopped.
+RESCUE_CONIC_MAX_ELEMENTS = 15_000
+#: a resumed solve's primal tolerance is ``eps_rel`` divided by this (measured: frog-liver's 30k-tet repair region,
+#: resumed at the same eps_rel, stopped "optimal" after 4.5 s with its map still 1.5e-3 over the bound)
+RESUME_EPS_FACTOR = 100.0
 _SESSION_OPTIONS = {"phase1_solver", "phase1_admm_iters", "phase1_min_elements"}
 
 
@@ -83,13 +92,25 @@ class AdmmSession(Session):
                         solver_time=stats["time"], iterations=stats["iterations"],
                         extra={k: stats[k] for k in ("primal_residual", "dual_residual", "rho", "inexact")})
 
+    def resume(self) -> StepInfo:
+        """Continue the last main solve (``max_iters`` more iterations) at ``eps_rel / RESUME_EPS_FACTOR``: the ADMM
+        keeps its iterates and duals while the variable holds the map it returned, so this is the same solve, not
+        a restart, with a stopping test that its three SVD-check tightenings cannot pass as loosely as before."""
+        eps_rel = self.options.eps_rel
+        self.options.eps_rel = eps_rel / RESUME_EPS_FACTOR
+        try:
+            return self.solve()
+        finally:
+            self.options.eps_rel = eps_rel
+
 
 class AdmmBackend(Backend):
     """Consensus ADMM on the tagged structure of singval's simplicial-map problems."""
 
     name = NAME
     capabilities = Capabilities(phase1=True, warm_start=True, first_order=True, polish_solver="CLARABEL",
-                                rescue_solver="CLARABEL", gives_up_infeasible=True)
+                                rescue_solver="CLARABEL", gives_up_infeasible=True,
+                                rescue_max_elements=RESCUE_CONIC_MAX_ELEMENTS, resumes=True)
 
     def supports(self, problem: cp.Problem) -> bool:
         """Whether ``problem`` has the tagged structure the ADMM solves (:func:`~.extract.extract` succeeds)."""
