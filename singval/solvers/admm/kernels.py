@@ -92,28 +92,102 @@ if AVAILABLE:
         out[1] = i1
         out[2] = i2
 
+    @nb.njit(cache=True, inline="always")
+    def _chunk(ch: int, m: int, nchunks: int) -> tuple[int, int]:
+        """Elements ``lo:hi`` of chunk ``ch`` when ``m`` elements are cut into ``nchunks`` (the prange unit)."""
+        return ch * m // nchunks, (ch + 1) * m // nchunks
+
+    @nb.njit(cache=True, inline="always")
+    def _scratch() -> tuple[Array, Array, Array, Array, Array, NDArray[np.int64]]:
+        """One thread's work space: four (3, 3) matrices, a (3,) vector and a (3,) index order."""
+        return (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3),
+                np.empty(3, dtype=np.int64))
+
+    @nb.njit(cache=True, inline="always")
+    def _hypo_level(ls: Array, s: float) -> float:
+        """Level ``u`` of the projection of ``(λ, s)`` onto ``{λ_i >= s}``, ``λ`` ascending (3,): raise to ``u``."""
+        u = s
+        csum = 0.0
+        for i in range(3):
+            csum += ls[i]
+            cand = (s + csum) / (i + 2)
+            nxt = ls[i + 1] if i < 2 else np.inf
+            if ls[i] < cand and cand <= nxt:
+                u = cand
+                break
+        return u
+
+    @nb.njit(cache=True, inline="always")
+    def _tmul_into(R: Array, Y: Array, j: int, out: Array) -> None:
+        """``out = R[j]ᵀ Y[j]`` for stacks (m, 3, 3), into ``out`` (3, 3)."""
+        for a in range(3):
+            for b in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += R[j, c, a] * Y[j, c, b]
+                out[a, b] = acc
+
+    @nb.njit(cache=True, inline="always")
+    def _mul_into(R: Array, M: Array, j: int, Z: Array) -> None:
+        """``Z[j] = R[j] M`` for stacks (m, 3, 3) and ``M`` (3, 3)."""
+        for a in range(3):
+            for b in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += R[j, a, c] * M[c, b]
+                Z[j, a, b] = acc
+
+    @nb.njit(cache=True, inline="always")
+    def _sym_into(B: Array, E: Array) -> None:
+        """``E = (B + Bᵀ)/2`` (3, 3)."""
+        for a in range(3):
+            for b in range(3):
+                E[a, b] = 0.5 * (B[a, b] + B[b, a])
+
+    @nb.njit(cache=True, inline="always")
+    def _pd3_shifted(E: Array, s: float) -> bool:
+        """Whether ``E - s I`` (symmetric 3×3) is positive definite."""
+        return _pd3(E[0, 0] - s, E[0, 1], E[0, 2], E[1, 1] - s, E[1, 2], E[2, 2] - s)
+
+    @nb.njit(cache=True, inline="always")
+    def _eigen_ascending(E: Array, P: Array, ls: Array, order: NDArray[np.int64]) -> None:
+        """Eigen-decomposition of the symmetric ``E`` (3, 3), in place: eigenvectors in the columns of ``P``,
+        eigenvalues ascending in ``ls`` (3,), ``order`` (3,) their columns."""
+        _jacobi3(E, P)
+        _order3_desc(-E[0, 0], -E[1, 1], -E[2, 2], order)  # ascending eigenvalues
+        for i in range(3):
+            ls[i] = E[order[i], order[i]]
+
+    @nb.njit(cache=True, inline="always")
+    def _anchored_rebuild(R: Array, B: Array, P: Array, ls: Array, order: NDArray[np.int64], level: float,
+                          M: Array, j: int, Z: Array) -> None:
+        """``Z[j] = R[j] (skew(B) + Σ_i max(λ_i, level) p_i p_iᵀ)``, the eigenvalues raised to ``level``.
+
+        ``P``, ``ls``, ``order`` as left by :func:`_eigen_ascending`; ``M`` (3, 3) is scratch.
+        """
+        for a in range(3):
+            for b in range(3):
+                M[a, b] = 0.5 * (B[a, b] - B[b, a])  # the skew part is kept
+        for i in range(3):
+            li = ls[i] if ls[i] > level else level
+            col = order[i]
+            for a in range(3):
+                for b in range(3):
+                    M[a, b] += li * P[a, col] * P[b, col]
+        _mul_into(R, M, j, Z)
+
     def _sigma_max_body(Y: Array, t: Array, fixed_t: bool) -> tuple[Array, Array]:  # noqa: C901 (numba: the per-element loop body stays inline)
         m = Y.shape[0]
         Z = Y.copy()
         tout = t.copy()
         nchunks = max(1, min(m, 64))
         for ch in nb.prange(nchunks):
-            lo = ch * m // nchunks
-            hi = (ch + 1) * m // nchunks
-            g = np.empty((3, 3))
-            v = np.empty((3, 3))
-            W = np.empty((3, 3))
-            sv = np.empty(3)
-            order = np.empty(3, dtype=np.int64)
+            lo, hi = _chunk(ch, m, nchunks)
+            g, v, W, _, sv, order = _scratch()
             for j in range(lo, hi):
                 tj = t[j]
                 tt = tj if tj > 0.0 else 0.0
-                for a in range(3):
-                    for b in range(3):
-                        acc = 0.0
-                        for c in range(3):
-                            acc += Y[j, c, a] * Y[j, c, b]
-                        g[a, b] = acc
+                _tmul_into(Y, Y, j, g)
                 if tj > 0.0 and _pd3(tt * tt - g[0, 0], -g[0, 1], -g[0, 2], tt * tt - g[1, 1], -g[1, 2],
                                      tt * tt - g[2, 2]):
                     continue
@@ -147,73 +221,28 @@ if AVAILABLE:
                     for a in range(3):
                         for b in range(3):
                             W[a, b] += r * v[a, col] * v[b, col]
-                for a in range(3):
-                    for b in range(3):
-                        acc = 0.0
-                        for c in range(3):
-                            acc += Y[j, a, c] * W[c, b]
-                        Z[j, a, b] = acc
+                _mul_into(Y, W, j, Z)
         return Z, tout
 
-    def _anchored_min_body(Y: Array, s: Array, R: Array, fixed_s: bool) -> tuple[Array, Array]:  # noqa: C901 (numba: the per-element loop body stays inline)
+    def _anchored_min_body(Y: Array, s: Array, R: Array, fixed_s: bool) -> tuple[Array, Array]:
         m = Y.shape[0]
         Z = Y.copy()
         sout = s.copy()
         nchunks = max(1, min(m, 64))
         for ch in nb.prange(nchunks):
-            lo = ch * m // nchunks
-            hi = (ch + 1) * m // nchunks
-            B = np.empty((3, 3))
-            E = np.empty((3, 3))
-            P = np.empty((3, 3))
-            M = np.empty((3, 3))
-            ls = np.empty(3)
-            order = np.empty(3, dtype=np.int64)
+            lo, hi = _chunk(ch, m, nchunks)
+            B, E, P, M, ls, order = _scratch()
             for j in range(lo, hi):
-                for a in range(3):
-                    for b in range(3):
-                        acc = 0.0
-                        for c in range(3):
-                            acc += R[j, c, a] * Y[j, c, b]
-                        B[a, b] = acc
                 sj = s[j]
-                for a in range(3):
-                    for b in range(3):
-                        E[a, b] = 0.5 * (B[a, b] + B[b, a])
-                if _pd3(E[0, 0] - sj, E[0, 1], E[0, 2], E[1, 1] - sj, E[1, 2], E[2, 2] - sj):
+                _tmul_into(R, Y, j, B)
+                _sym_into(B, E)
+                if _pd3_shifted(E, sj):
                     continue
-                _jacobi3(E, P)
-                _order3_desc(-E[0, 0], -E[1, 1], -E[2, 2], order)  # ascending eigenvalues
-                for i in range(3):
-                    ls[i] = E[order[i], order[i]]
-                if fixed_s:
-                    sp = sj
-                else:
-                    sp = sj
-                    csum = 0.0
-                    for i in range(3):
-                        csum += ls[i]
-                        cand = (sj + csum) / (i + 2)
-                        nxt = ls[i + 1] if i < 2 else np.inf
-                        if ls[i] < cand and cand <= nxt:
-                            sp = cand
-                            break
+                _eigen_ascending(E, P, ls, order)
+                sp = sj if fixed_s else _hypo_level(ls, sj)
+                if not fixed_s:
                     sout[j] = sp
-                for a in range(3):
-                    for b in range(3):
-                        M[a, b] = 0.5 * (B[a, b] - B[b, a])  # the skew part is kept
-                for i in range(3):
-                    li = ls[i] if ls[i] > sp else sp
-                    col = order[i]
-                    for a in range(3):
-                        for b in range(3):
-                            M[a, b] += li * P[a, col] * P[b, col]
-                for a in range(3):
-                    for b in range(3):
-                        acc = 0.0
-                        for c in range(3):
-                            acc += R[j, a, c] * M[c, b]
-                        Z[j, a, b] = acc
+                _anchored_rebuild(R, B, P, ls, order, sp, M, j, Z)
         return Z, sout
 
     _sigma_max_par = nb.njit(cache=True, parallel=True)(_sigma_max_body)

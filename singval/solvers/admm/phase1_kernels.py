@@ -24,9 +24,15 @@ AVAILABLE = kernels.AVAILABLE
 if AVAILABLE:
     import numba as nb
 
-    _jacobi3 = kernels._jacobi3
-    _pd3 = kernels._pd3
-    _order3_desc = kernels._order3_desc
+    # the per-element steps shared with the anchored σmin projection (inlined by numba)
+    _anchored_rebuild = kernels._anchored_rebuild
+    _chunk = kernels._chunk
+    _eigen_ascending = kernels._eigen_ascending
+    _hypo_level = kernels._hypo_level
+    _pd3_shifted = kernels._pd3_shifted
+    _scratch = kernels._scratch
+    _sym_into = kernels._sym_into
+    _tmul_into = kernels._tmul_into
 
     @nb.njit(cache=True, inline="always")
     def _level(ls: Array, tj: float, cj: float, fixed_s: bool) -> tuple[float, float]:
@@ -49,18 +55,10 @@ if AVAILABLE:
             return u, (tj if fixed_s else top)
         if fixed_s:
             return tj, tj
-        u = tj  # projection of (λ, T) onto {λ_i >= T}
-        csum = 0.0
-        for i in range(3):
-            csum += ls[i]
-            cand = (tj + csum) / (i + 2)
-            nxt = ls[i + 1] if i < 2 else np.inf
-            if ls[i] < cand and cand <= nxt:
-                u = cand
-                break
+        u = _hypo_level(ls, tj)  # projection of (λ, T) onto {λ_i >= T}
         return u, u
 
-    def _prox_body(Y: Array, tau: Array, R: Array, c: Array, fixed_s: bool  # noqa: C901 (numba: one inline body)
+    def _prox_body(Y: Array, tau: Array, R: Array, c: Array, fixed_s: bool
                    ) -> tuple[Array, Array, Array]:
         m = Y.shape[0]
         Z = Y.copy()
@@ -68,49 +66,19 @@ if AVAILABLE:
         xi = np.zeros(m)
         nchunks = max(1, min(m, 64))
         for ch in nb.prange(nchunks):
-            lo = ch * m // nchunks
-            hi = (ch + 1) * m // nchunks
-            B = np.empty((3, 3))
-            E = np.empty((3, 3))
-            P = np.empty((3, 3))
-            M = np.empty((3, 3))
-            ls = np.empty(3)
-            order = np.empty(3, dtype=np.int64)
+            lo, hi = _chunk(ch, m, nchunks)
+            B, E, P, M, ls, order = _scratch()
             for j in range(lo, hi):
-                for a in range(3):
-                    for b in range(3):
-                        acc = 0.0
-                        for k in range(3):
-                            acc += R[j, k, a] * Y[j, k, b]
-                        B[a, b] = acc
                 tj = tau[j]
-                for a in range(3):
-                    for b in range(3):
-                        E[a, b] = 0.5 * (B[a, b] + B[b, a])
-                if _pd3(E[0, 0] - tj, E[0, 1], E[0, 2], E[1, 1] - tj, E[1, 2], E[2, 2] - tj):
+                _tmul_into(R, Y, j, B)
+                _sym_into(B, E)
+                if _pd3_shifted(E, tj):
                     continue
-                _jacobi3(E, P)
-                _order3_desc(-E[0, 0], -E[1, 1], -E[2, 2], order)  # ascending eigenvalues
-                for i in range(3):
-                    ls[i] = E[order[i], order[i]]
+                _eigen_ascending(E, P, ls, order)
                 u, t_new = _level(ls, tj, c[j], fixed_s)
                 T[j] = t_new
                 xi[j] = t_new - u if t_new > u else 0.0
-                for a in range(3):
-                    for b in range(3):
-                        M[a, b] = 0.5 * (B[a, b] - B[b, a])  # the skew part is kept
-                for i in range(3):
-                    li = ls[i] if ls[i] > u else u
-                    col = order[i]
-                    for a in range(3):
-                        for b in range(3):
-                            M[a, b] += li * P[a, col] * P[b, col]
-                for a in range(3):
-                    for b in range(3):
-                        acc = 0.0
-                        for k in range(3):
-                            acc += R[j, a, k] * M[k, b]
-                        Z[j, a, b] = acc
+                _anchored_rebuild(R, B, P, ls, order, u, M, j, Z)
         return Z, T, xi
 
     _prox_par = nb.njit(cache=True, parallel=True)(_prox_body)

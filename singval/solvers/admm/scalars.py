@@ -12,6 +12,8 @@ from typing import cast
 import numpy as np
 from numpy.typing import NDArray
 
+from singval.solvers.admm.svals import svals_det
+
 __all__ = ["Theta", "bound_violation", "initial_theta", "scalars", "theta_update"]
 
 Array = NDArray[np.float64]
@@ -75,8 +77,8 @@ def bound_violation(kind: str, A: Array, k: float) -> float:
     """
     if kind == "eqc":
         return 0.0
-    s = np.linalg.svd(A, compute_uv=False)
-    if np.any(np.linalg.det(A) <= 0):
+    s, det = svals_det(kind, A)  # numpy's answer; the numba pass from 20k 3×3 elements (svals.py)
+    if np.any(det <= 0):
         return np.inf
     if kind == "bcd":
         return float(np.max(s[:, 0] / s[:, -1]) / k - 1.0)
