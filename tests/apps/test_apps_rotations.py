@@ -1,16 +1,22 @@
 """Rotation averaging (paper §6.3) against independent references: scipy's Slerp, closed-form
-one-axis geodesics, a Riemannian gradient-descent Karcher mean written here with scipy's
-log/exp (``as_rotvec`` / ``from_rotvec``), and scipy's chordal ``Rotation.mean``."""
+one-axis geodesics, a Riemannian gradient-descent Karcher mean with scipy's log/exp (``as_rotvec`` /
+``from_rotvec``; ``tests/rotation_refs.py``, which the benchmark uses too), and scipy's chordal ``Rotation.mean``."""
 
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 from singval.apps import rotations as rot
 from singval.errors import ParameterValueError, ShapeError
 from singval.rotations import geodesic_angle
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for the shared references
+from rotation_refs import cluster as shared_cluster  # noqa: E402
+from rotation_refs import riemannian_mean, slerp  # noqa: E402
 
 
 def deg(a):
@@ -21,38 +27,8 @@ def rz(angle_deg):
     return Rotation.from_euler("z", angle_deg, degrees=True).as_matrix()
 
 
-def slerp(Ga, Gb, t):
-    return Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([Ga, Gb])))(t).as_matrix()
-
-
-def riemannian_mean(R, w=None, n_links=None, iters=2000):
-    """Independent reference: fixed-step Riemannian gradient descent on SO(3) with scipy's log/exp.
-
-    Minimises Σ_j w_j g(d_j) over M, d_j = |log(Mᵀ R_j)|, with g(d) = d² (the Karcher mean) or,
-    for ``n_links = n``, g(d) = 4 n² sin²(d / 2n) (what the discrete chains of length n measure).
-    The Riemannian gradient is -Σ_j w_j g'(d_j)/(2 d_j) log(Mᵀ R_j).
-    """
-    Rs = Rotation.from_matrix(R)
-    w = np.full(len(R), 1.0 / len(R)) if w is None else np.asarray(w) / np.sum(w)
-    M = Rs[0]
-    for _ in range(iters):
-        v = (M.inv() * Rs).as_rotvec()
-        d = np.linalg.norm(v, axis=1)
-        c = (np.ones_like(d) if n_links is None
-             else np.where(d > 1e-12, n_links * np.sin(d / n_links) / np.maximum(d, 1e-300), 1.0))
-        step = (w * c) @ v / (w * c).sum()
-        M = M * Rotation.from_rotvec(step)
-        if np.linalg.norm(step) < 1e-15:
-            break
-    return M.as_matrix()
-
-
 def cluster(k, spread_deg, seed):
-    rng = np.random.default_rng(seed)
-    centre = Rotation.random(random_state=rng)
-    axes = rng.standard_normal((k, 3))
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    return (centre * Rotation.from_rotvec(np.radians(spread_deg) * rng.uniform(0.5, 1.0, (k, 1)) * axes)).as_matrix()
+    return shared_cluster(np.random.default_rng(seed), k, spread_deg)
 
 
 # ----------------------------------------------------------------------------------- geodesics

@@ -3,19 +3,16 @@
 from __future__ import annotations
 
 import json
-import os
 import re
-import signal
-import sqlite3
 from pathlib import Path
 
 import pytest
 from matplotlib import image as mpimg
 
-from singval.runs.batch.child import ORPHAN_GRACE
 from singval.runs.batch.plan import plan_batch
 
-from .conftest import BAR, EVENT_WAIT, TINY, cli, cli_process, fault_env, group_gone, rows, wait_for
+from .conftest import BAR, TINY, cli, fault_env, rows
+from .stops import interrupt_mid_run, kill_9_mid_batch
 
 SWEEP = ["--sweep", "constraints.0.k=2,3"]
 SOLVERS = ["--solvers", "SCS,CLARABEL"]
@@ -95,71 +92,14 @@ def test_compare_reuses_the_store(local_batch):
     assert len(rows(d / "r.sqlite")) == 4
 
 
-def _n_rows(db: Path) -> int:
-    try:
-        return len(rows(db)) if db.exists() else 0
-    except sqlite3.OperationalError:  # the batch is still creating its tables
-        return 0
-
-
-def _staging(out: Path) -> list[Path]:
-    return [p for p in out.iterdir() if ".partial-" in p.name] if out.exists() else []
-
-
-#: Bound (s) for the run processes of a stopped batch to be gone: the child's own grace before it exits hard,
-#: the executor's SIGKILL grace, and a wide margin for a loaded machine (a bound of the behaviour, not a speed).
-STOP_BOUND = 4 * (ORPHAN_GRACE + 5.0) + EVENT_WAIT / 4
-
-
 def test_kill_9_mid_batch_leaves_no_half_row_and_rerun_completes(tmp_path, monkeypatch):
-    mark = tmp_path / "hanging.pid"
-    env = fault_env(monkeypatch, "sleep", "3", mark)  # the k=3 runs hang inside the app until killed
-    db, out = tmp_path / "r.sqlite", tmp_path / "runs"
-    args = ["batch", BAR, "--solvers", "SCS", "--sweep", "constraints.0.k=2,3", *TINY, "--out", out, "--db", db,
-            "--workers", "2"]
-    proc = cli_process(*args, env=env)
-    wait_for("the k=2 row and the k=3 run mid-run", lambda: _n_rows(db) and mark.exists(), proc)
-    assert _staging(out), "the hanging run is mid-run: its staging folder exists"
-    os.kill(proc.pid, signal.SIGKILL)  # the batch process only; its run processes notice and stop
-    proc.wait()
-    wait_for("the run processes of the killed batch to end", lambda: group_gone(proc.pid), timeout=STOP_BOUND)
-    before = rows(db)
-    assert [r["status"] for r in before] == ["certified"] and json.loads(before[0]["sweep"]) == {
-        "constraints.0.k": 2}
-    assert not _staging(out)  # the interrupted run removed its staging
-    monkeypatch.delenv("SINGVAL_BATCH_CHILD")
-    r = cli(*args)
-    assert r.exit_code == 0, r.output
-    after = rows(db)
-    assert len(after) == 2 and len({x["run_key"] for x in after}) == 2
-    assert next(x for x in after if x["run_key"] == before[0]["run_key"]) == before[0]  # untouched
-    assert "1 skipped" in r.output and "1 run (1 certified)" in r.output
+    kill_9_mid_batch(tmp_path, monkeypatch, [])
 
 
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
 def test_ctrl_c_records_nothing_and_cleans_up(tmp_path, monkeypatch, how):
-    """Ctrl-C (SIGINT to the whole process group, as a terminal does) or ``kill PID`` (SIGTERM to the batch
-    only): exit 130, no row, no staging folder, no process left; the same command then completes."""
-    mark = tmp_path / "hanging.pid"
-    env = fault_env(monkeypatch, "sleep", "2", mark)
-    db, out = tmp_path / "r.sqlite", tmp_path / "runs"
-    args = ["batch", BAR, "--solvers", "SCS", "--sweep", "constraints.0.k=2", *TINY, "--out", out, "--db", db]
-    proc = cli_process(*args, env=env)
-    wait_for("the run to be mid-run", mark.exists, proc)
-    assert _staging(out)
-    if how == "ctrl-c":
-        os.killpg(proc.pid, signal.SIGINT)
-    else:
-        os.kill(proc.pid, signal.SIGTERM)
-    output = proc.communicate(timeout=STOP_BOUND)[0].decode()
-    assert proc.returncode == 130, output
-    assert "interrupted" in output and "Traceback" not in output
-    wait_for("the run process to end", lambda: group_gone(proc.pid), timeout=STOP_BOUND)
-    assert rows(db) == [] and not _staging(out)
-    monkeypatch.delenv("SINGVAL_BATCH_CHILD")
-    r = cli(*args)
-    assert r.exit_code == 0 and "1 run (1 certified)" in r.output, r.output
-    assert [x["status"] for x in rows(db)] == ["certified"]
+    """Ctrl-C or ``kill PID`` of a local batch mid-run (:func:`.stops.interrupt_mid_run`)."""
+    interrupt_mid_run(tmp_path, monkeypatch, how, [])
 
 
 def test_crash_recorded_and_batch_goes_on(tmp_path, monkeypatch):

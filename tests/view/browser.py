@@ -48,6 +48,35 @@ def _default_signals() -> None:
         signal.signal(s, signal.SIG_DFL)
 
 
+def pump(proc: subprocess.Popen) -> queue.Queue[str | None]:
+    """The lines of ``proc``'s (text) stdout as they come, on a queue filled by a daemon thread; None after the
+    last line."""
+    q: queue.Queue[str | None] = queue.Queue()
+
+    def run() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            q.put(line)
+        q.put(None)
+
+    threading.Thread(target=run, daemon=True).start()
+    return q
+
+
+def stop_group(proc: subprocess.Popen, grace: float) -> None:
+    """SIGTERM to ``proc``'s process group (it was started in its own session), SIGKILL if it is still there
+    after ``grace`` s."""
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=grace)
+        except ProcessLookupError:
+            pass
+
+
 class Viewer:
     """``python -m singval.cli view PATH --no-browser --port 0`` as a process; ``url`` once it is ready."""
 
@@ -60,16 +89,9 @@ class Viewer:
                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True,
                                      start_new_session=True, preexec_fn=_default_signals)
         self.lines: list[str] = []
-        self._q: queue.Queue[str | None] = queue.Queue()
-        threading.Thread(target=self._pump, daemon=True).start()
+        self._q = pump(self.proc)
         self.url = self._wait_url(timeout)
         self.t_ready = time.perf_counter()
-
-    def _pump(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
-            self._q.put(line)
-        self._q.put(None)
 
     def _wait_url(self, timeout: float) -> str:
         deadline = time.monotonic() + timeout
@@ -89,15 +111,7 @@ class Viewer:
 
     def stop(self) -> None:
         """SIGTERM to the server's process group, SIGKILL if it is still there after 20 s."""
-        if self.proc.poll() is None:
-            try:
-                os.killpg(self.proc.pid, signal.SIGTERM)
-                self.proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(timeout=20)
-            except ProcessLookupError:
-                pass
+        stop_group(self.proc, 20)
         if self.proc.stdout is not None:
             self.proc.stdout.close()
 

@@ -16,17 +16,26 @@ import json
 import os
 import queue
 import secrets
-import signal
 import socket
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from .browser import ROOT, _default_signals, chromium_path, foreground, image, launch, poll, save_shot
+from .browser import (
+    ROOT,
+    _default_signals,
+    chromium_path,
+    foreground,
+    image,
+    launch,
+    poll,
+    pump,
+    save_shot,
+    stop_group,
+)
 
 pytest.importorskip("trame", reason="sv.show's inline view needs the view extra: pip install 'singval[view]'")
 pytest.importorskip("jupyterlab", reason="the front end is JupyterLab, which no extra of make test installs (about a "
@@ -65,15 +74,7 @@ class JupyterLab:
              "--allow-root"], env=env, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_default_signals)
         self.lines: list[str] = []
-        q: queue.Queue[str | None] = queue.Queue()
-
-        def pump() -> None:
-            assert self.proc.stdout is not None
-            for line in self.proc.stdout:
-                q.put(line)
-            q.put(None)
-
-        threading.Thread(target=pump, daemon=True).start()
+        q = pump(self.proc)
         while True:
             try:
                 line = q.get(timeout=WAIT)
@@ -90,15 +91,7 @@ class JupyterLab:
         return f"http://127.0.0.1:{self.port}/lab/tree/{path}?token={self.token}"
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            try:
-                os.killpg(self.proc.pid, signal.SIGTERM)
-                self.proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait(timeout=30)
-            except ProcessLookupError:
-                pass
+        stop_group(self.proc, 30)
 
     def __enter__(self) -> JupyterLab:
         return self
