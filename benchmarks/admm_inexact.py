@@ -14,7 +14,6 @@ Writes ``results/admm_inexact.{csv,md}``.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import os
@@ -31,6 +30,8 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
+
+from workers import last_json, worker_parser  # noqa: E402
 
 VARIANTS = {"exact": {"inexact": False}, "default": {}, "forced": {"inexact": True}}
 
@@ -103,14 +104,12 @@ def table(rows: list[dict]) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = worker_parser(__doc__, "admm_inexact")
     ap.add_argument("--sizes", default="30k,60k")
     ap.add_argument("--variants", default="exact,default")
     ap.add_argument("--outer", type=int, default=6)
     ap.add_argument("--tol", type=float, default=None, help="loop tolerance (0: exactly --outer iterations)")
     ap.add_argument("--mem-gib", type=float, default=8.0)
-    ap.add_argument("--out", default=str(HERE / "results" / "admm_inexact"))
-    ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         print(json.dumps(run(args.worker[0], args.worker[1], args.outer, args.tol)))
@@ -123,7 +122,7 @@ def main() -> None:
                    "--outer", str(args.outer)] + ([] if args.tol is None else ["--tol", str(args.tol)])
             print(f"[admm_inexact] {size} {variant} ...", file=sys.stderr, flush=True)
             done = subprocess.run(cmd, capture_output=True, text=True, check=True)
-            rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
+            rows.append(last_json(done.stdout))
             with open(out.with_suffix(".csv"), "w", newline="") as f:
                 w = csv.DictWriter(f, fieldnames=list(rows[0]))
                 w.writeheader()

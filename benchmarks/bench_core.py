@@ -18,8 +18,6 @@ plus peak memory (each size runs in its own process). Writes ``results/bench_cor
 
 from __future__ import annotations
 
-import argparse
-import csv
 import json
 import os
 import platform
@@ -36,7 +34,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from csvrows import read_rows  # noqa: E402
+from csvrows import read_rows, write_results  # noqa: E402
+from workers import last_json, worker_parser  # noqa: E402
 
 #: vertex grids (nx, ny, nz) giving about the named number of tets (6 per grid cube)
 SIZES = {"2k": (22, 5, 5), "8k": (38, 7, 7), "30k": (60, 10, 10), "60k": (83, 12, 12)}
@@ -176,16 +175,14 @@ def summarise(rows: list[dict]) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = worker_parser(__doc__, "bench_core")
     ap.add_argument("--sizes", default="2k,8k,30k,60k")
     ap.add_argument("--solvers", default="SCS,CLARABEL,SINGVAL_ADMM")
     ap.add_argument("--clarabel-max", type=int, default=8000, help="largest tet count run with Clarabel")
     ap.add_argument("--iters", type=int, default=3, help="outer (re-anchoring) iterations per run")
     ap.add_argument("--eps", type=float, default=1e-4, help="SCS eps_abs = eps_rel")
-    ap.add_argument("--out", default=str(HERE / "results" / "bench_core"))
     ap.add_argument("--timeout", type=float, default=None, help="seconds per (size, solver) worker")
     ap.add_argument("--append", action="store_true", help="keep the other rows of an earlier run in --out")
-    ap.add_argument("--worker", nargs=2, metavar=("SIZE", "SOLVER"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         print(json.dumps(run_size(args.worker[0], args.worker[1], args.iters, args.eps)))
@@ -208,7 +205,7 @@ def main() -> None:
                 failed.append(f"{size} {solver}: {type(exc).__name__}")
                 print(f"    failed: {exc}", file=sys.stderr, flush=True)
                 continue
-            new = json.loads(done.stdout.strip().splitlines()[-1])
+            new = last_json(done.stdout)
             keys = {(r["m"], r["solver"]) for r in new}
             rows = [r for r in rows if (r["m"], r["solver"]) not in keys] + new
             _write(out, rows, args, failed)  # after every run: a kill loses only the run in flight
@@ -218,17 +215,13 @@ def main() -> None:
 
 
 def _write(out: Path, rows: list[dict], args, failed: list[str]) -> None:
-    with open(out.with_suffix(".csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
-        w.writeheader()
-        w.writerows(rows)
     head = (f"# bench_core: bcd(2) + ARAP bend, {args.iters} re-anchoring iterations per run\n\n"
             f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
             f"{platform.python_version()}. SCS eps_abs = eps_rel = {args.eps:g}, Clarabel tolerances 1e-8. "
             "Times are means per outer iteration; `solve` includes the solver's set-up. "
             "Command: `python benchmarks/bench_core.py " + " ".join(sys.argv[1:]) + "`\n\n")
     tail = "".join(f"\n- not recorded: {f}" for f in failed)
-    out.with_suffix(".md").write_text(head + summarise(rows) + "\n" + tail + ("\n" if tail else ""))
+    write_results(out, rows, head + summarise(rows) + "\n" + tail + ("\n" if tail else ""))
 
 if __name__ == "__main__":
     main()

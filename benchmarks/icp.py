@@ -22,7 +22,6 @@ Writes ``results/icp.md``, ``results/icp.csv``, ``results/icp.png`` (Figure 6 st
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import logging
 import platform
@@ -35,9 +34,12 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
 
 warnings.filterwarnings("ignore", message="The problem has an expression with dimension greater than 2")
 warnings.filterwarnings("ignore", message="You are solving a parameterized problem that is not DPP")
+
+from csvrows import write_rows  # noqa: E402
 
 from singval.apps.nonrigid_icp import (  # noqa: E402
     correspondence_error,
@@ -204,11 +206,7 @@ def write(out: Path, rows: list[dict], histories: dict, total: float, args, comm
     import cvxpy
     import scipy
 
-    keys = list(rows[0])
-    with open(out / "icp.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(out / "icp.csv", rows, list(rows[0]))
     (out / "icp.json").write_text(json.dumps({"rows": rows, "histories": histories}, indent=1, default=float))
     cmd = "python benchmarks/icp.py" + (" --quick" if args.quick else "")
     L = ["# Non-rigid ICP benchmark (paper §6.2)", "",

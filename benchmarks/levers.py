@@ -32,7 +32,6 @@ Writes ``benchmarks/results/levers.md`` (rendered by ``levers_report.py``) and `
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import resource
 import shutil
@@ -49,7 +48,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from csvrows import write_rows  # noqa: E402
 from levers_report import load_csv, report  # noqa: E402
+from workers import last_json, worker_parser  # noqa: E402
 
 SIZES = {"1k": (12, 4, 4), "2k": (22, 5, 5), "4k": (30, 6, 6)}
 C = 2.0
@@ -208,7 +209,7 @@ def _run_worker(k: str, args: argparse.Namespace, tmp: Path) -> dict:
         print("    " + err, file=sys.stderr)
         return dict(key=k, lever=lever, label=label, size=spec["size"], solver=spec["solver"],
                     error=f"failed: {err}")
-    r = json.loads(p.stdout.strip().splitlines()[-1])
+    r = last_json(p.stdout)
     print(f"    wall {r['wall']:.1f} s, {r['solver_iterations']} solver its, obj {r['objective']:.6f}, "
           f"max dist {r['max_distortion']:.6f} {'ok' if r['certified'] else 'NOT certified'}",
           file=sys.stderr, flush=True)
@@ -216,17 +217,15 @@ def _run_worker(k: str, args: argparse.Namespace, tmp: Path) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = worker_parser(__doc__, "levers")
     ap.add_argument("--only", help="comma-separated variant keys (default: all)")
     ap.add_argument("--budget", type=float, default=90.0,
                     help="seconds per variant after which no further outer iteration is started")
     ap.add_argument("--timeout", type=float, default=240.0, help="hard limit per variant (kills the worker)")
-    ap.add_argument("--out", default=str(HERE / "results" / "levers"))
     ap.add_argument("--conclusions", help="JSON file {section: text} appended under each table (from a finished run)")
     ap.add_argument("--from-csv", action="store_true", help="re-render the .md from the saved .csv, no runs")
     ap.add_argument("--merge", action="store_true",
                     help="with --only: replace those variants in the existing .csv/.md and keep the others")
-    ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--prep", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.prep:
@@ -251,7 +250,7 @@ def main() -> None:
             print(f"[levers] warm-up {size} ...", file=sys.stderr, flush=True)
             p = subprocess.run([sys.executable, __file__, "--prep", size, str(tmp / f"U0_{size}.npy")],
                                capture_output=True, text=True, check=True)
-            prep_rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
+            prep_rows.append(last_json(p.stdout))
         for k in keys:
             rows.append(_run_worker(k, args, tmp))
     finally:
@@ -288,10 +287,7 @@ def main() -> None:
     fields = list(dict.fromkeys(k for r in flat for k in r))
     fields.remove("label")
     fields.append("label")
-    with open(out.with_suffix(".csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=fields)
-        w.writeheader()
-        w.writerows(flat)
+    write_rows(out.with_suffix(".csv"), flat, fields)
     text = report(rows, prep_rows, runs, SIZES, conclusions)
     out.with_suffix(".md").write_text(text + "\n")
     print(text)

@@ -22,7 +22,6 @@ Writes ``benchmarks/results/paper_scale.md`` and ``.csv``.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import os
@@ -40,7 +39,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from csvrows import read_rows  # noqa: E402
+from csvrows import read_rows, write_rows  # noqa: E402
+from workers import last_json, worker_parser  # noqa: E402
 
 #: problems a backend cannot take (SINGVAL_ADMM handles simplicial maps, not free 3x3 matrices)
 UNSUPPORTED = {"karcher": ("SINGVAL_ADMM",)}
@@ -195,13 +195,12 @@ def param_rows_from_table1(path: Path) -> list[dict]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = worker_parser(__doc__, "paper_scale", worker_args=3)
     ap.add_argument("--problems", default="eqc_cube,karcher,bcd_iter")
     ap.add_argument("--solvers", default="SINGVAL_ADMM,CLARABEL,SCS")
     ap.add_argument("--bcd-sizes", default="1k,2k,4k,8k,16k,30k,60k")
     ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per (problem, solver) run")
     ap.add_argument("--quick", action="store_true", help="quarter-size problems (smoke test, no timing claims)")
-    ap.add_argument("--out", default=str(HERE / "results" / "paper_scale"))
     ap.add_argument("--rows-from", metavar="CSV", help="start from the rows of an earlier paper_scale CSV (runs "
                     "nothing else unless --runs is given); param/scaling options still apply")
     ap.add_argument("--scaling-from", metavar="CSV", help="also draw scaling.png from a bench_core.py CSV "
@@ -209,7 +208,6 @@ def main() -> None:
     ap.add_argument("--runs", help="only these problem:SOLVER pairs, e.g. eqc_cube:SINGVAL_ADMM,karcher:SCS")
     ap.add_argument("--param-from-table1", metavar="CSV", help="take the param rows (≥ 40k tets) from a "
                     "benchmarks/table1.py CSV instead of running the parameterisation again")
-    ap.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
         problem, solver, size = args.worker
@@ -245,7 +243,7 @@ def main() -> None:
                     err = (out.stderr.strip().splitlines() or ["?"])[-1]
                     rows.append(dict(problem=tag.split()[0], solver=solver, status=f"failed: {err[:120]}"))
                     continue
-                rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+                rows.append(last_json(out.stdout))
                 print(f"    {rows[-1].get('wall', float('nan')):.2f} s  {rows[-1].get('result', '')}", file=sys.stderr)
     if args.scaling_from:
         rows += bench_core_points(Path(args.scaling_from))
@@ -254,11 +252,7 @@ def main() -> None:
 
 def write(rows: list[dict], out: Path, args) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
-    fields = sorted({k for r in rows for k in r})
-    with open(out.with_suffix(".csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=fields)
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(out.with_suffix(".csv"), rows)
     lines = [f"# Paper-scale benchmark{' (quick: quarter size, no timing claims)' if args.quick else ''}", "",
              f"Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}. "
              f"Command: `python benchmarks/paper_scale.py {' '.join(sys.argv[1:])}`",

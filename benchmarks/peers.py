@@ -5,10 +5,12 @@ map as ``benchmarks/scale.py``. libigl's ARAP (element energy, hard handles; no 
 (symmetric Dirichlet, flip-free, soft handles with libigl's default weight 1e5; no hard bound) are
 iterated one step at a time until their energy changes by less than ``--rtol`` relative (at most
 ``--max-iters``). Each is certified like singval: max conformal distortion σmax/σmin and flips from
-numpy's SVD of the final map. singval's row is read from ``results/scale.csv`` (its bounded run,
-bcd(3), on the same mesh). Needs the ``bench`` extra (``pip install 'singval[bench]'``).
+numpy's SVD of the final map. singval's bounded run (bcd(3), ``scale.run_size``: SINGVAL_ADMM to the
+loop's own tolerance) is a method of the same run (``--methods ARAP,SLIM,singval``), each in its own
+process one after the other, so the time ratios are of one run. Needs the ``bench`` extra
+(``pip install 'singval[bench]'``).
 
-    python benchmarks/peers.py --sizes 8k,60k
+    python benchmarks/peers.py --sizes 8k,60k,250k
 """
 
 from __future__ import annotations
@@ -28,8 +30,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from csvrows import read_rows  # noqa: E402
-from scale import SIZES, K, twist_bend  # noqa: E402
+from scale import SIZES, K, run_size, twist_bend  # noqa: E402
 
 
 def distortion(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> tuple[float, int, float]:
@@ -46,7 +47,15 @@ def distortion(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> tuple[float, int,
     return float(ratio.max()), int(np.sum(det <= 0)), sd
 
 
+def run_singval(size: str) -> dict:
+    """singval's bounded run on the same bar (``scale.run_size``), in the peers' row format."""
+    r = run_size(size, 50, {})  # all of scale.py's fields too (``scale.py --from-peers`` reads them back)
+    return dict(r, method="singval", iterations=r["outer"], wall_s=r["total_s"], setup_s=r["build_s"])
+
+
 def run_peer(size: str, method: str, rtol: float, max_iters: int) -> dict:
+    if method == "singval":
+        return run_singval(size)
     import igl
 
     from singval.mesh import bar
@@ -100,27 +109,28 @@ def run_peer(size: str, method: str, rtol: float, max_iters: int) -> dict:
                 peak_rss_gib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20, load=os.getloadavg()[0])
 
 
-def table(rows: list[dict], scale_rows: list[dict]) -> str:
-    lines = ["| tets | method | bound | iterations | converged | wall s | max conformal distortion | flips | "
-             "max handle error | peak RSS GiB | load |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    ours = {r["size"]: r for r in scale_rows if not r.get("failed")}
+def table(rows: list[dict]) -> str:
+    lines = ["| tets | method | bound | iterations | converged | wall s | / SLIM | max conformal distortion | flips | "
+             "max handle error | peak RSS GiB | load |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    order = {"ARAP": 0, "SLIM": 1, "singval": 2}
     for size in sorted({r["size"] for r in rows}, key=lambda s: SIZES[s][0]):
-        for r in [r for r in rows if r["size"] == size]:
-            lines.append(f"| {r['m']} | libigl {r['method']} | none | {r['iterations']} | {r['converged']} | "
-                         f"{float(r['wall_s']):.1f} | {float(r['max_distortion']):.4f} | {r['flips']} | "
+        here = sorted((r for r in rows if r["size"] == size), key=lambda r: order.get(r["method"], 3))
+        slim = next((float(r["wall_s"]) for r in here if r["method"] == "SLIM"), float("nan"))
+        for r in here:
+            ours = r["method"] == "singval"
+            name = "singval SINGVAL_ADMM" if ours else f"libigl {r['method']}"
+            bound = f"bcd({K:g}), certified {r['certified']}" if ours else "none"
+            lines.append(f"| {r['m']} | {name} | {bound} | {r['iterations']} | {r['converged']} | "
+                         f"{float(r['wall_s']):.1f} | {float(r['wall_s']) / slim:.2f}x | "
+                         f"{float(r['max_distortion']):.4f} | {r['flips']} | "
                          f"{float(r['handle_error']):.1e} | {float(r['peak_rss_gib']):.2f} | {float(r['load']):.1f} |")
-        if size in ours:
-            o = ours[size]
-            lines.append(f"| {o['m']} | singval SINGVAL_ADMM | bcd({K:g}), certified {o['certified']} | {o['outer']} | "
-                         f"{o['converged']} | {float(o['total_s']):.1f} | {float(o['max_distortion']):.4f} | "
-                         f"{o['flips']} | 0 (hard) | {float(o['peak_rss_gib']):.2f} | {float(o['load']):.1f} |")
     return "\n".join(lines)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="8k,60k")
-    ap.add_argument("--methods", default="ARAP,SLIM")
+    ap.add_argument("--methods", default="ARAP,SLIM,singval")
     ap.add_argument("--rtol", type=float, default=1e-4)
     ap.add_argument("--max-iters", type=int, default=100)
     ap.add_argument("--timeout", type=float, default=1800.0)
@@ -131,7 +141,7 @@ def main() -> None:
         print(json.dumps(run_peer(args.worker[0], args.worker[1], args.rtol, args.max_iters)))
         return
     out = Path(args.out)
-    rows = read_rows(out.with_suffix(".csv"), missing_ok=True)
+    rows: list[dict] = []
     for size in args.sizes.split(","):
         for method in args.methods.split(","):
             print(f"[peers] {size} {method} ...", file=sys.stderr, flush=True)
@@ -150,13 +160,14 @@ def main() -> None:
                 w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
                 w.writeheader()
                 w.writerows(rows)
-    scale_rows = read_rows(HERE / "results" / "scale.csv", missing_ok=True)
     text = ("# peers: libigl ARAP and SLIM beside singval on the twisted and bent bar\n\n"
             f"Same meshes, handles and start map as `scale.py`; peers iterated until their energy changes by "
             f"< {args.rtol:g} relative (at most {args.max_iters} iterations); distortion and flips by numpy SVD "
-            "of each final map; singval's row from `results/scale.csv`. 2 cores shared with other jobs (load "
+            "of each final map. Wall s: the peers' pre-computation and iterations; singval's `sv.solve` (its "
+            "CVXPY problem's build is not counted: `setup_s` in the CSV). Each method in its own process, one "
+            "after the other, in one run. 2 cores shared with other jobs (load "
             "column). Command: `python benchmarks/peers.py " + " ".join(sys.argv[1:]) + "`\n\n"
-            + table(rows, scale_rows) + "\n")
+            + table(rows) + "\n")
     out.with_suffix(".md").write_text(text)
     print(text)
 

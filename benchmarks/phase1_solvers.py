@@ -12,7 +12,6 @@ the variants one after the other, the 1-minute load beside each. Writes ``result
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 import time
 from pathlib import Path
@@ -23,7 +22,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from csvrows import read_rows  # noqa: E402
+from csvrows import read_rows, write_results  # noqa: E402
 from table1 import MODELS, load  # noqa: E402
 
 from singval.apps.parameterization import prepare  # noqa: E402
@@ -101,11 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             row = run(m, k, v, prep)
             print(row, flush=True)
             rows = [r for r in rows if (r["model"], float(r["k"]), r["variant"]) != (m, k, v)] + [row]
-            with open(out.with_suffix(".csv"), "w", newline="") as fh:
-                w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
-                w.writeheader()
-                w.writerows(rows)
-            out.with_suffix(".md").write_text(markdown(rows, argv))
+            write_results(out, rows, markdown(rows, argv), COLUMNS)
     print(out.with_suffix(".md").read_text())
     return 0
 

@@ -77,7 +77,7 @@ def problem(size: str):
     ends = np.flatnonzero((V[:, 0] <= V[:, 0].min() + 0.5) | (V[:, 0] >= V[:, 0].max() - 0.5))
     fmap = SimplicialMap(V, T, U0=U0)
     prob = cp.Problem(cp.Minimize(arap(fmap)), bcd(fmap, K) + positions(fmap, ends, U0[ends]))
-    return fmap, prob
+    return fmap, prob, ends
 
 
 def run_size(size: str, outer: int, options: dict) -> dict:
@@ -85,11 +85,20 @@ def run_size(size: str, outer: int, options: dict) -> dict:
     import singval as sv
 
     t0 = time.perf_counter()
-    fmap, prob = problem(size)
+    fmap, prob, ends = problem(size)
+    U0 = fmap.U.copy()
     t_build = time.perf_counter() - t0
     start = sv.certify(fmap.differentials(), distortion=K, orientation=True)
     t1 = time.perf_counter()
-    res = sv.solve(prob, solver="SINGVAL_ADMM", max_iters=outer, phase1="auto", solver_options=options)
+
+    def progress(rec) -> None:  # one line per solve on stderr (the driver logs it to a file)
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+        print(f"[{size}] {rec.phase} {rec.index}: {rec.status} f={rec.objective:.8g} admm={rec.solver_iterations} "
+              f"solve={rec.solve_time:.2f}s wall={time.perf_counter() - t1:.1f}s rss={rss:.2f}GiB "
+              f"load={os.getloadavg()[0]:.1f}", file=sys.stderr, flush=True)
+
+    res = sv.solve(prob, solver="SINGVAL_ADMM", max_iters=outer, phase1="auto", solver_options=options,
+                   callback=progress)
     total = time.perf_counter() - t1
     its = res.main_iterations
     cert = sv.certify(fmap.differentials(), distortion=K, orientation=True)
@@ -101,46 +110,59 @@ def run_size(size: str, outer: int, options: dict) -> dict:
                 ms_per_admm_iter=1e3 * float(np.sum(solve)) / max(1, int(np.sum(n_admm))),
                 objective=res.objective, start_distortion=float(start.distortion.max()),
                 max_distortion=float(cert.distortion.max()), flips=int(cert.flips), certified=bool(cert.ok),
-                phase1=res.phase1_slack is not None,
+                handle_error=float(np.abs(fmap.U[ends] - U0[ends]).max()), phase1=res.phase1_slack is not None,
                 peak_rss_gib=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
-                load=os.getloadavg()[0], options=json.dumps(options))
+                wall_per_outer=total / max(1, len(its)), solve_s=json.dumps([round(t, 2) for t in solve]),
+                admm_iters=json.dumps(n_admm), load=os.getloadavg()[0], options=json.dumps(options))
 
 
 def summarise(rows: list[dict]) -> str:
-    lines = ["| tets | outer iters | converged | ADMM iters / solve | ms / ADMM iter | s / re-anchoring | total s | "
-             "peak RSS GiB | KiB / tet | max distortion (k = 3) | flips | certified | load |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| tets | outer iters | converged | ADMM iters / solve | ms / ADMM iter | solve s / re-anchoring | "
+             "wall s / re-anchoring | total s | peak RSS GiB | KiB / tet | max distortion (k = 3) | flips | "
+             "certified | load |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: (int(r["m"]) if r.get("m") not in (None, "") else 0)):
         if r.get("failed"):
-            lines.append(f"| {r['size']} ({r.get('m', '')}) | {r['failed']} |" + " |" * 11)
+            lines.append(f"| {r['size']} ({r.get('m', '')}) | {r['failed']} |" + " |" * 12)
             continue
         kib = float(r["peak_rss_gib"]) * 2**20 / int(r["m"])
         lines.append(f"| {r['m']} | {r['outer']} | {r['converged']} | {float(r['admm_iters_mean']):.0f} | "
                      f"{float(r['ms_per_admm_iter']):.1f} | {float(r['s_per_outer']):.2f} | "
-                     f"{float(r['total_s']):.0f} | "
+                     f"{float(r['total_s']) / int(r['outer']):.2f} | {float(r['total_s']):.0f} | "
                      f"{float(r['peak_rss_gib']):.2f} | {kib:.1f} | {float(r['max_distortion']):.6f} | {r['flips']} | "
                      f"{r['certified']} | {float(r['load']):.1f} |")
     return "\n".join(lines)
 
 
+#: the series of the plot and the fits: (label, value of a row)
+SERIES = (("solve s / re-anchoring", lambda r: float(r["s_per_outer"])),
+          ("wall s / re-anchoring", lambda r: float(r["total_s"]) / int(r["outer"])),
+          ("ms / ADMM iteration", lambda r: float(r["ms_per_admm_iter"])))
+
+
 def plot(rows: list[dict], path: Path) -> str:
+    """Log-log plot of the series against m; the fitted exponents from 8k tets, as a sentence."""
     from singval.viz.figure import new_figure, save_png
 
-    ok = sorted((int(r["m"]), float(r["s_per_outer"])) for r in rows if not r.get("failed"))
+    ok = sorted((r for r in rows if not r.get("failed")), key=lambda r: int(r["m"]))
     if len(ok) < 2:
         return ""
-    m, t = np.array(ok, dtype=float).T
-    sel = m >= 8000
-    slope = float(np.polyfit(np.log(m[sel]), np.log(t[sel]), 1)[0]) if sel.sum() >= 2 else float("nan")
+    m = np.array([int(r["m"]) for r in ok], dtype=float)
+    sel = m >= 7000
     fig = new_figure(5, 4)
     ax = fig.add_subplot()
-    ax.loglog(m, t, "o-", label=f"SINGVAL_ADMM (slope {slope:.2f} from 8k)")
-    ax.loglog(m, t[0] * m / m[0], "k:", label="∝ m")
+    fits = []
+    for label, value in SERIES:
+        t = np.array([value(r) for r in ok])
+        slope = float(np.polyfit(np.log(m[sel]), np.log(t[sel]), 1)[0]) if sel.sum() >= 2 else float("nan")
+        fits.append(f"{label} ∝ m^{slope:.2f}")
+        ax.loglog(m, t, "o-", label=f"{label} (slope {slope:.2f} from 8k)")
+    wall = np.array([SERIES[1][1](r) for r in ok])
+    ax.loglog(m, wall[sel][0] * m / m[sel][0], "k:", label="∝ m (through the 8k wall time)")
     ax.set_xlabel("tets m")
-    ax.set_ylabel("s per re-anchoring iteration")
-    ax.legend()
+    ax.set_ylabel("seconds (ms for the ADMM iteration)")
+    ax.legend(fontsize=7)
     save_png(fig, path)
-    return f"{slope:.2f}"
+    return ", ".join(fits)
 
 
 def main() -> None:
@@ -152,6 +174,8 @@ def main() -> None:
     ap.add_argument("--options", default="{}", help="SINGVAL_ADMM options as JSON")
     ap.add_argument("--out", default=str(HERE / "results" / "scale"))
     ap.add_argument("--append", action="store_true")
+    ap.add_argument("--from-peers", help="also take singval's rows of this peers.py CSV (same run_size, own "
+                    "process), for sizes not run here")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
@@ -160,24 +184,33 @@ def main() -> None:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = read_rows(out.with_suffix(".csv"), missing_ok=True) if args.append else []
-    for size in args.sizes.split(","):
+    if args.from_peers:
+        peers = [dict(r, run=f"peers.py ({args.from_peers})") for r in read_rows(Path(args.from_peers))
+                 if r["method"] == "singval"]
+        rows = [r for r in rows if r["size"] not in {p["size"] for p in peers}] + peers
+    for size in [s for s in args.sizes.split(",") if s]:  # --sizes "": rewrite the table from the CSV
         nx, ny, nz = SIZES[size]
         m = 6 * (nx - 1) * (ny - 1) * (nz - 1)
         cmd = ["prlimit", f"--as={int(args.mem_gib * 2**30)}", sys.executable, __file__, "--worker", size,
                "--outer", str(args.outer), "--options", args.options]
         print(f"[scale] {size} ({m} tets) ...", file=sys.stderr, flush=True)
         try:
-            done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout, check=False)
+            log = out.parent / f"{out.name}_{size}.log"
+            with open(log, "w") as err:
+                done = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=err, text=True, timeout=args.timeout,
+                                      check=False)
             if done.returncode:
                 row = dict(size=size, m=m, failed=f"exit {done.returncode} under --as {args.mem_gib:g} GiB: "
-                           + (done.stderr.strip().splitlines() or [""])[-1][:80])
+                           + (log.read_text().strip().splitlines() or [""])[-1][:80])
             else:
                 row = json.loads(done.stdout.strip().splitlines()[-1])
         except subprocess.TimeoutExpired:
             row = dict(size=size, m=m, failed=f"not finished in {args.timeout:.0f} s")
+        row["run"] = "scale.py " + " ".join(sys.argv[1:])
         rows = [r for r in rows if r["size"] != size] + [row]
         _write(out, rows, args)
         print(summarise([row]).splitlines()[-1], file=sys.stderr, flush=True)
+    _write(out, rows, args)
     print(out.with_suffix(".md").read_text())
 
 
@@ -194,7 +227,11 @@ def _write(out: Path, rows: list[dict], args) -> None:
             f"column: 1-min load average at the end of the size's run), Python {platform.python_version()}. "
             f"Outer cap {args.outer}; converged = the loop stopped before the cap. Command: "
             "`python benchmarks/scale.py " + " ".join(sys.argv[1:]) + "`\n\n")
-    foot = f"\nTime per re-anchoring iteration ∝ m^{slope} from 8k (log-log fit; `scale.png`).\n" if slope else ""
+    foot = f"\nLog-log fits from 8k tets (`scale.png`): {slope}.\n" if slope else ""
+    runs = sorted({str(r.get("run") or "") for r in rows} - {""})
+    if len(runs) > 1:
+        foot += "\nRows from these runs (each size in its own process):\n\n" + "".join(
+            f"- {', '.join(str(r['m']) for r in rows if r.get('run') == run)} tets: `{run}`\n" for run in runs)
     out.with_suffix(".md").write_text(head + summarise(rows) + "\n" + foot)
 
 

@@ -14,7 +14,6 @@ below 0.1; :func:`singval.apps.parameterization.quality.tet_quality`). Writes ``
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 import time
 from pathlib import Path
@@ -25,7 +24,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from csvrows import read_rows  # noqa: E402
+from csvrows import read_rows, write_results  # noqa: E402
 from table1 import MODELS, load  # noqa: E402
 
 from singval.apps.parameterization.prepare import _tets_and_layout, initial_map  # noqa: E402
@@ -117,11 +116,7 @@ def main(argv: list[str] | None = None) -> int:
                                         int(r["asap_iters"])) in keys
 
         rows = [r for r in rows if not same(r)] + new
-        with open(out.with_suffix(".csv"), "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
-            w.writeheader()
-            w.writerows(rows)
-        out.with_suffix(".md").write_text(markdown(rows, argv))
+        write_results(out, rows, markdown(rows, argv), COLUMNS)
     print(out.with_suffix(".md").read_text())
     return 0
 

@@ -52,8 +52,8 @@ MODELS: dict[str, dict] = {
     "bunny": dict(source="bunny", edge_length_fac=0.05, k=20.0),
     # ~40k tets from the surface decimated to 15k of its 56k triangles: fTetWild on the full surface had not
     # finished after 22 min (4 CPU-min) at load 9-14, nor after 60 min at load 22-26; at edge 0.05 this gave
-    # 18,912 tets (the wider envelope), hence 0.038
-    "bunny-40k": dict(source="bunny", max_faces=15000, edge_length_fac=0.038, tetwild_options={"epsilon": 0.002},
+    # 18,912 tets (the wider envelope), at 0.038 22,647 tets (fTetWild 235 s at load 7), at 0.025 38,424, hence 0.023
+    "bunny-40k": dict(source="bunny", max_faces=15000, edge_length_fac=0.023, tetwild_options={"epsilon": 0.002},
                       k=20.0),
     # bone: k = 20 stalls in phase-I, k = 40 makes Clarabel fail numerically there; k = 60 completes
     "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=60.0),
@@ -252,7 +252,9 @@ def _write(out: Path, rows: list[dict], its: list[dict], wall: float, argv: list
         w.writerows(rows)
     if its:
         with open(out.parent / (out.name + "_iterations.csv"), "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(its[0]), extrasaction="ignore")
+            # every key of every row (rows read back from an older file lack phase1_solver and k, and without them
+            # in the header an --append run could not tell its model's old rows from the new: they piled up)
+            w = csv.DictWriter(fh, fieldnames=list(dict.fromkeys(k for r in its for k in r)), extrasaction="ignore")
             w.writeheader()
             w.writerows(its)
     out.with_suffix(".md").write_text(markdown(rows, wall, argv))
