@@ -31,6 +31,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from csvrows import md_row  # noqa: E402
 from workers import last_json, worker_parser  # noqa: E402
 
 VARIANTS = {"exact": {"inexact": False}, "default": {}, "forced": {"inexact": True}}
@@ -95,11 +96,11 @@ def table(rows: list[dict]) -> str:
         ri = float(ref["admm_per_solve"]) / float(r["admm_per_solve"])
         rs = float(ref["s_per_solve"]) / float(r["s_per_solve"])
         dobj = (float(r["objective"]) - float(ref["objective"])) / abs(float(ref["objective"]))
-        lines.append(f"| {r['m']} | {r['variant']} | {r['outer']} | {float(r['admm_per_solve']):.0f} | {ri:.2f}x | "
-                     f"{float(r['s_per_solve']):.2f} | {rs:.2f}x | {r['inexact_solves']} | "
-                     f"{float(r['objective']):.7f} | "
-                     f"{dobj:+.1e} | {float(r['max_distortion']):.6f} | {r['flips']} | {r['certified']} | "
-                     f"{float(r['peak_rss_gib']):.2f} | {float(r['load_start']):.1f}-{float(r['load_end']):.1f} |")
+        lines.append(md_row(r["m"], r["variant"], r["outer"], f"{float(r['admm_per_solve']):.0f}", f"{ri:.2f}x",
+                            f"{float(r['s_per_solve']):.2f}", f"{rs:.2f}x", r["inexact_solves"],
+                            f"{float(r['objective']):.7f}", f"{dobj:+.1e}", f"{float(r['max_distortion']):.6f}",
+                            r["flips"], r["certified"], f"{float(r['peak_rss_gib']):.2f}",
+                            f"{float(r['load_start']):.1f}-{float(r['load_end']):.1f}"))
     return "\n".join(lines)
 
 

@@ -34,7 +34,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from csvrows import read_rows, write_results  # noqa: E402
+from csvrows import md_row, read_rows, write_results  # noqa: E402
 from workers import last_json, worker_parser  # noqa: E402
 
 #: vertex grids (nx, ny, nz) giving about the named number of tets (6 per grid cube)
@@ -167,10 +167,9 @@ def summarise(rows: list[dict]) -> str:
             ratio = wall / float(np.mean([r["wall"] for r in per["direct"]])) if "direct" in per else float("nan")
             iters = max(1, np.sum([r["solver_iters"] for r in sel]))
             sit = float(np.sum([r["solve"] - r["setup"] for r in sel]) / iters)
-            lines.append(f"| {m} | {solver} | {path} | {mean('rewrite'):.2f} | {mean('compile'):.2f} | "
-                         f"{mean('setup'):.2f} | {mean('solve'):.2f} | {mean('solver_iters'):.0f} | {wall:.2f} | "
-                         f"{ratio:.2f} | {sit * 1e3:.1f} ms | {sel[0]['objective']:.6f} | "
-                         f"{sel[0]['peak_rss_gib']:.2f} |")
+            lines.append(md_row(m, solver, path, *(f"{mean(k):.2f}" for k in ("rewrite", "compile", "setup", "solve")),
+                                f"{mean('solver_iters'):.0f}", f"{wall:.2f}", f"{ratio:.2f}", f"{sit * 1e3:.1f} ms",
+                                f"{sel[0]['objective']:.6f}", f"{sel[0]['peak_rss_gib']:.2f}"))
     return "\n".join(lines)
 
 

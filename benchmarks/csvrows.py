@@ -68,3 +68,16 @@ def write_results(out: Path, rows: Iterable[Mapping], markdown: str, fields: lis
     """
     write_rows(out.with_suffix(".csv"), rows, fields)
     out.with_suffix(".md").write_text(markdown if markdown.endswith("\n") else markdown + "\n")
+
+
+def md_row(*cells: object) -> str:
+    """One row of a Markdown table: ``| a | b | ... |`` (cells formatted by the caller, or by ``str``)."""
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def error_lines(rows: Iterable[Mapping], label: str) -> list[str]:
+    """The rows that hold an ``error`` as a Markdown list after a blank line: ``- <label>: <error>``.
+
+    ``label`` is a :meth:`str.format` pattern over the row's keys, e.g. ``"{model} / {variant}"``.
+    """
+    return [""] + [f"- {label.format(**r)}: {r['error']}" for r in rows if r.get("error")]

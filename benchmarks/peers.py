@@ -30,6 +30,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
+from csvrows import md_row, write_rows  # noqa: E402
 from scale import SIZES, K, run_size, twist_bend  # noqa: E402
 
 
@@ -120,10 +121,10 @@ def table(rows: list[dict]) -> str:
             ours = r["method"] == "singval"
             name = "singval SINGVAL_ADMM" if ours else f"libigl {r['method']}"
             bound = f"bcd({K:g}), certified {r['certified']}" if ours else "none"
-            lines.append(f"| {r['m']} | {name} | {bound} | {r['iterations']} | {r['converged']} | "
-                         f"{float(r['wall_s']):.1f} | {float(r['wall_s']) / slim:.2f}x | "
-                         f"{float(r['max_distortion']):.4f} | {r['flips']} | "
-                         f"{float(r['handle_error']):.1e} | {float(r['peak_rss_gib']):.2f} | {float(r['load']):.1f} |")
+            lines.append(md_row(r["m"], name, bound, r["iterations"], r["converged"], f"{float(r['wall_s']):.1f}",
+                                f"{float(r['wall_s']) / slim:.2f}x", f"{float(r['max_distortion']):.4f}", r["flips"],
+                                f"{float(r['handle_error']):.1e}", f"{float(r['peak_rss_gib']):.2f}",
+                                f"{float(r['load']):.1f}"))
     return "\n".join(lines)
 
 
@@ -154,12 +155,7 @@ def main() -> None:
                 continue
             row = json.loads(done.stdout.strip().splitlines()[-1])
             rows = [r for r in rows if (r["size"], r["method"]) != (size, method)] + [row]
-            import csv
-
-            with open(out.with_suffix(".csv"), "w", newline="") as f:
-                w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
-                w.writeheader()
-                w.writerows(rows)
+            write_rows(out.with_suffix(".csv"), rows)  # after every run: a later failure keeps the rows
     text = ("# peers: libigl ARAP and SLIM beside singval on the twisted and bent bar\n\n"
             f"Same meshes, handles and start map as `scale.py`; peers iterated until their energy changes by "
             f"< {args.rtol:g} relative (at most {args.max_iters} iterations); distortion and flips by numpy SVD "

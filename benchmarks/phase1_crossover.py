@@ -15,7 +15,6 @@ Writes ``results/phase1_crossover.md`` and ``.csv`` (one row per regional proble
 
 from __future__ import annotations
 
-import argparse
 import csv
 import sys
 import time
@@ -27,7 +26,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from table1 import MODELS, load  # noqa: E402
+from csvrows import error_lines, md_row  # noqa: E402
+from table1 import MODELS, load, names, repair_parser  # noqa: E402
 
 from singval.apps.parameterization import prepare  # noqa: E402
 from singval.apps.parameterization.repair import repair  # noqa: E402
@@ -119,33 +119,28 @@ def markdown(summaries: list[dict], regs: list[dict], argv: list[str]) -> str:
               "| model | rings | variant | region | bound | tets | phase-I solves | phase-I s | main s | load |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     for r in regs:
-        lines.append(f"| {r['model']} | {r['rings']} | {r['variant']} | {r['region']} | {float(r['bound']):.4g} | "
-                     f"{r['region_tets']} | {r['phase1_solves']} | {r['phase1_s']:.3f} | {r['main_s']:.3f} | "
-                     f"{r['load']} |")
-    errs = [s for s in summaries if s.get("error")]
-    lines += [""] + [f"- {s['model']} / rings {s['rings']} / {s['variant']}: {s['error']}" for s in errs]
+        lines.append(md_row(r["model"], r["rings"], r["variant"], r["region"], f"{float(r['bound']):.4g}",
+                            r["region_tets"], r["phase1_solves"], f"{r['phase1_s']:.3f}", f"{r['main_s']:.3f}",
+                            r["load"]))
+    lines += error_lines(summaries, "{model} / rings {rings} / {variant}")
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--models", default="frog-brain")
-    ap.add_argument("--k", type=float, default=None, help="default: the model's k in table1.MODELS")
+    ap = repair_parser(__doc__, "frog-brain", VARIANTS, "phase1_crossover")
     ap.add_argument("--rings", default="2", help="comma-separated vertex rings of the repair's regions")
-    ap.add_argument("--variants", default=",".join(VARIANTS))
-    ap.add_argument("--out", default=str(HERE / "results" / "phase1_crossover"))
     ns = ap.parse_args(argv)
     out = Path(ns.out)
     summaries: list[dict] = []
     regs: list[dict] = []
-    for m in [x.strip() for x in ns.models.split(",") if x.strip()]:
+    for m in names(ns.models):
         args = dict(MODELS[m])
         k = ns.k or args.pop("k")
         args.pop("k", None)
         prep = prepare(args.pop("source"), name=m, **args)
         for rings in [int(x) for x in ns.rings.split(",")]:
-            for v in [x.strip() for x in ns.variants.split(",") if x.strip()]:
+            for v in names(ns.variants):
                 summary, rr = run(m, k, rings, v, prep)
                 print(summary, flush=True)
                 summaries.append(summary)

@@ -11,7 +11,6 @@ the variants one after the other, the 1-minute load beside each. Writes ``result
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
@@ -22,8 +21,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from csvrows import read_rows, write_results  # noqa: E402
-from table1 import MODELS, load  # noqa: E402
+from csvrows import error_lines, md_row, read_rows, write_results  # noqa: E402
+from table1 import MODELS, load, names, repair_parser  # noqa: E402
 
 from singval.apps.parameterization import prepare  # noqa: E402
 from singval.apps.parameterization.repair import repair  # noqa: E402
@@ -72,31 +71,26 @@ def markdown(rows: list[dict], argv: list[str]) -> str:
              "flips | load |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         md = f"{float(r['max_distortion']):.4f}" if r.get("max_distortion") not in (None, "") else ""
-        lines.append(f"| {r['model']} | {r['n_tets']} | {r['k']} | {r['variant']} | {r['status']} | "
-                     f"{float(r['time_s']):.1f} | {r.get('solves', '')} | {r.get('max_region_tets', '')} | {md} | "
-                     f"{r.get('flips', '')} | {r['load_start']}–{r['load_end']} |")
-    errs = [r for r in rows if r.get("error")]
-    lines += [""] + [f"- {r['model']} / {r['variant']}: {r['error']}" for r in errs]
+        lines.append(md_row(r["model"], r["n_tets"], r["k"], r["variant"], r["status"], f"{float(r['time_s']):.1f}",
+                            r.get("solves", ""), r.get("max_region_tets", ""), md, r.get("flips", ""),
+                            f"{r['load_start']}–{r['load_end']}"))
+    lines += error_lines(rows, "{model} / {variant}")
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--models", default="frog-heart")
-    ap.add_argument("--k", type=float, default=None, help="default: the model's k in table1.MODELS")
-    ap.add_argument("--variants", default=",".join(VARIANTS))
-    ap.add_argument("--out", default=str(HERE / "results" / "phase1_solvers"))
+    ap = repair_parser(__doc__, "frog-heart", VARIANTS, "phase1_solvers")
     ap.add_argument("--append", action="store_true")
     ns = ap.parse_args(argv)
     out = Path(ns.out)
     rows = read_rows(out.with_suffix(".csv"), missing_ok=True) if ns.append else []
-    for m in [x.strip() for x in ns.models.split(",") if x.strip()]:
+    for m in names(ns.models):
         args = dict(MODELS[m])
         k = ns.k or args.pop("k")
         args.pop("k", None)
         prep = prepare(args.pop("source"), name=m, **args)
-        for v in [x.strip() for x in ns.variants.split(",") if x.strip()]:
+        for v in names(ns.variants):
             row = run(m, k, v, prep)
             print(row, flush=True)
             rows = [r for r in rows if (r["model"], float(r["k"]), r["variant"]) != (m, k, v)] + [row]

@@ -24,6 +24,7 @@ import platform
 import sys
 import time
 import warnings
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -143,6 +144,22 @@ def run(name: str, solver: str, log: logging.Logger, phase1_solver: str | None =
              "%.0f s", name, solver, res.status, len(res.T), args["k"], e["f_init"], e["f_our"], e["iterations"],
              e["max_distortion"], e["flips"], res.total_time)
     return row, its
+
+
+def repair_parser(doc: str, model: str, variants: Iterable[str], out: str) -> argparse.ArgumentParser:
+    """The command line of the benchmarks that run the cube repair on Table 1's models (phase1_solvers,
+    phase1_crossover): ``--models``, ``--k``, ``--variants`` and ``--out`` (``results/<out>``)."""
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("--models", default=model)
+    ap.add_argument("--k", type=float, default=None, help="default: the model's k in table1.MODELS")
+    ap.add_argument("--variants", default=",".join(variants))
+    ap.add_argument("--out", default=str(HERE / "results" / out))
+    return ap
+
+
+def names(text: str) -> list[str]:
+    """The comma-separated names of an option (blanks dropped)."""
+    return [x.strip() for x in text.split(",") if x.strip()]
 
 
 def fmt(v, nd=4):

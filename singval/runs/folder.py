@@ -49,14 +49,27 @@ def _pid_start(pid: int) -> str:
         return "?"
 
 
-def _stager_alive(staging: Path) -> bool:
-    """Whether the process that wrote ``staging``'s marker still runs (unknown writers count as alive)."""
+def _staging_marker(pid: int) -> str:
+    """The marker text of a staging folder made by process ``pid`` (read back by :func:`_stager`)."""
+    return f"singval run folder\nstaged by pid {pid} {_pid_start(pid)}\n"
+
+
+def _stager(staging: Path) -> tuple[int, str] | None:
+    """Pid and start time of the process that staged ``staging`` (from its marker), or None when unreadable."""
     try:
         words = (staging / MARKER).read_text(encoding="utf-8").split()
         i = words.index("pid")
-        pid, start = int(words[i + 1]), words[i + 2]
+        return int(words[i + 1]), words[i + 2]
     except (OSError, ValueError, IndexError):
+        return None
+
+
+def _stager_alive(staging: Path) -> bool:
+    """Whether the process that wrote ``staging``'s marker still runs (unknown writers count as alive)."""
+    who = _stager(staging)
+    if who is None:
         return True
+    pid, start = who
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -94,16 +107,10 @@ def discard_own_staging(out: Path) -> list[Path]:
         The folders removed.
     """
     out = Path(out).absolute()
-    me = f"staged by pid {os.getpid()} {_pid_start(os.getpid())}"
-    mine = []
-    for p in out.parent.glob(f".{out.name}.partial-*"):
-        try:
-            ours = me in (p / MARKER).read_text(encoding="utf-8")
-        except OSError:
-            continue
-        if ours:
-            shutil.rmtree(p, ignore_errors=True)
-            mine.append(p)
+    me = (os.getpid(), _pid_start(os.getpid()))
+    mine = [p for p in out.parent.glob(f".{out.name}.partial-*") if _stager(p) == me]
+    for p in mine:
+        shutil.rmtree(p, ignore_errors=True)
     return mine
 
 
@@ -154,8 +161,7 @@ class StagedFolder:
             self.out.parent.mkdir(parents=True, exist_ok=True)
             self.path = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.partial-", dir=self.out.parent))
             os.chmod(self.path, 0o755)
-            me = f"{os.getpid()} {_pid_start(os.getpid())}"
-            (self.path / MARKER).write_text(f"singval run folder\nstaged by pid {me}\n", encoding="utf-8")
+            (self.path / MARKER).write_text(_staging_marker(os.getpid()), encoding="utf-8")
         except OSError as exc:
             if self.path.is_dir():
                 self.discard()
