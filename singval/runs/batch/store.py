@@ -248,12 +248,8 @@ class ResultStore:
         return version
 
     def _journal_mode_wal(self, conn: sqlite3.Connection) -> str:
-        """Switch to WAL mode, waiting up to ``timeout`` for another process that is doing the same.
-
-        SQLite answers "database is locked" at once, without its busy handler, when two connections
-        switch a new file to WAL together (measured: 10 of 40 rounds of three processes opening one
-        new store failed within 2 ms); so the switch is retried here until the timeout.
-        """
+        """Switch to WAL mode, retried until ``timeout``: two processes switching a new file together get
+        "database is locked" at once, without SQLite's busy wait (10 of 40 rounds of three failed in 2 ms)."""
         deadline = time.monotonic() + self.timeout
         while True:
             try:
