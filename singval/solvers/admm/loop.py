@@ -60,6 +60,7 @@ class Run:
     Z2_old: Array | None = None
     Z3_old: Array | None = None
     tightened: int = 0
+    bound_broken: bool = False  # stopped after the last tightening with the map still over the bound
     tau_prev: float = np.inf
     r_pri: float = np.inf
     r_dual: float = np.inf
@@ -214,7 +215,7 @@ class AdmmLoop:
                 continue
             interrupts.checkpoint()  # every check_every iterations: a stop request lost in a finaliser
             if self._check(run, it):
-                return "optimal", it
+                return ("optimal_inaccurate" if run.bound_broken else "optimal"), it
         return "optimal_inaccurate", it
 
     def _before_step(self, run: Run) -> None:

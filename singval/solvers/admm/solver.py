@@ -87,12 +87,17 @@ class AdmmSolver(AdmmLoop):
         """The residual test, then the SVD check of the map against the (untightened) bound.
 
         While the map's relative violation exceeds ``certify_tol`` the primal tolerance is divided by 4
-        (at most three times) and the iteration goes on. Before the residual test passes, an inexact
-        solve may stop at a map that meets the bound and lowers the objective enough (:meth:`_offer`).
+        (at most three times) and the iteration goes on; a stop after the third with the map still over
+        the bound is reported ``optimal_inaccurate`` (``run.bound_broken``), never ``optimal``. Before the
+        residual test passes, an inexact solve may stop at a map that meets the bound and lowers the
+        objective enough (:meth:`_offer`).
         """
         if not self._residuals_small(run, it, res):
             return self._offer(run, it)
-        if bound_violation(self.kind, run.A, self.bound.k_value()) <= self.opt.certify_tol or run.tightened >= 3:
+        if bound_violation(self.kind, run.A, self.bound.k_value()) <= self.opt.certify_tol:
+            return True
+        if run.tightened >= 3:
+            run.bound_broken = True
             return True
         run.eps_rel /= 4.0
         run.tightened += 1
