@@ -20,7 +20,7 @@ __all__ = ["FIRST_ORDER_ACCEPT_RTOL", "TIGHTER_EPS_FACTOR", "FirstOrderGuard", "
 
 log = logging.getLogger("singval")
 
-#: A first-order step is accepted when its bound violation (σ units) is at most this times max(1, σmax):
+#: A first-order step is accepted when its bound violation, relative to each element's σmax, is at most this:
 #: the app certificates allow 1e-4 relative; SINGVAL_ADMM checks its maps at 2e-5 likewise.
 FIRST_ORDER_ACCEPT_RTOL = 2e-5
 #: The redo of a step that missed the bounds runs at ``eps / TIGHTER_EPS_FACTOR`` (and 4x the iteration cap).
@@ -37,28 +37,17 @@ def tighter_options(options: dict[str, Any]) -> dict[str, Any]:
 
 
 def sigma_bound_violation(problem: Any, rewriter: Any, rtol: float = FIRST_ORDER_ACCEPT_RTOL) -> float | None:
-    """Worst violation of the constraints that hold a singular-value atom (the bounds), if over ``rtol · max(1, σmax)``.
+    """Worst relative violation of the constraints that hold a singular-value atom (the bounds), if over ``rtol``.
 
-    Other constraints (a handle's equality, which SCS meets to ~1e-4) are not bounds: a step is not redone for them
-    (measured: bar_l1cm, which has no bound, redid every SCS step at eps/100, 45,675 SCS iterations for one).
+    Judged per element like the certificate (:func:`~singval.iterate.points.breaks_bounds` with ``bounds_only``:
+    each entry of a bound on a stack against that element's σmax, so crushed elements count; it was the worst
+    absolute violation against ``rtol · max(1, σmax)`` over all elements). Other constraints (a handle's equality,
+    which SCS meets to ~1e-4) are not bounds: a step is not redone for them (measured: bar_l1cm, which has no
+    bound, redid every SCS step at eps/100, 45,675 SCS iterations for one).
     """
-    from singval.atoms import SigmaMax, SigmaMin
+    from singval.iterate.points import breaks_bounds
 
-    worst = 0.0
-    for con in problem.constraints:
-        if not any(issubclass(a, (SigmaMax, SigmaMin)) for a in con.atoms()):
-            continue
-        try:
-            v = con.violation()
-        except (ValueError, TypeError):
-            continue
-        if v is not None and np.size(v):
-            worst = max(worst, float(np.max(v)))
-    if worst == 0.0:
-        return None
-    smax = max((float(np.linalg.svd(np.asarray(a.args[0].value, dtype=float), compute_uv=False).max())
-                for a in rewriter.atoms if a.args[0].value is not None), default=1.0)
-    return worst if worst > rtol * max(1.0, smax) else None
+    return breaks_bounds(problem, rewriter, rtol, bounds_only=True)
 
 
 def anchor_values(rewriter: Any) -> list[np.ndarray]:
@@ -94,7 +83,7 @@ def redo_tighter(driver: Any, backend: Any, options: dict[str, Any], anchors_bef
     rewriter = driver.rewriter
     for a, v in zip(rewriter.anchors, anchors_before, strict=True):
         a.value = v
-    log.info("iteration %d: %s's map missed the bounds by %.3g; redoing the step at eps/%g", index, backend.name,
+    log.info("iteration %d: %s's map missed the bounds by %.3g (relative); redoing the step at eps/%g", index, backend.name,
              violation, TIGHTER_EPS_FACTOR)
     saved = driver.session
     driver.session = backend.session(rewriter, tighter_options(options), warm_start=False,
@@ -110,7 +99,7 @@ def redo_tighter(driver: Any, backend: Any, options: dict[str, Any], anchors_bef
         return None
     left = sigma_bound_violation(driver.problem, rewriter)
     if left is not None:
-        log.warning("iteration %d: the tighter re-solve still misses the bounds by %.3g", index, left)
+        log.warning("iteration %d: the tighter re-solve still misses the bounds by %.3g (relative)", index, left)
         return None
     return info
 

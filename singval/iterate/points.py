@@ -162,12 +162,14 @@ def _element_scale(con: cp.Constraint, shape: tuple[int, ...], fallback: float,
     return scale
 
 
-def breaks_bounds(problem: cp.Problem, rewriter: Rewriter, rtol: float = INACCURATE_VIOLATION_RTOL) -> float | None:
+def breaks_bounds(problem: cp.Problem, rewriter: Rewriter, rtol: float = INACCURATE_VIOLATION_RTOL,
+                  bounds_only: bool = False) -> float | None:
     """The worst relative bound violation of the current point (re-anchored atoms), if it exceeds ``rtol``.
 
     Each entry of a constraint that holds a singular-value atom is measured against the σmax of the element
     it bounds (:func:`_element_scale`), as the certificate ``σmax/σmin <= k (1 + rtol)`` does; other
-    constraints against ``max(1, σmax)`` over all atoms. Returns ``violation / scale`` of the worst entry.
+    constraints against ``max(1, σmax)`` over all atoms, or not at all with ``bounds_only``. Returns
+    ``violation / scale`` of the worst entry.
     """
     svals = _singular_values(list(rewriter.atoms))  # one SVD per atom, shared by the certificate and the scales
     if svals is None:
@@ -185,7 +187,10 @@ def breaks_bounds(problem: cp.Problem, rewriter: Rewriter, rtol: float = INACCUR
         if v is None or not np.size(v):
             continue
         v = np.asarray(v, dtype=float)
-        scale = _element_scale(con, v.shape, fallback, svals) if _atoms_in(con) else fallback
+        has_atoms = bool(_atoms_in(con))
+        if bounds_only and not has_atoms:
+            continue
+        scale = _element_scale(con, v.shape, fallback, svals) if has_atoms else fallback
         worst = max(worst, float(np.max(v / scale)))
     return worst if worst > rtol else None
 

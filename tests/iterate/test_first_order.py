@@ -84,4 +84,21 @@ def test_only_singular_value_bounds_make_a_step_redo():
     assert first_order.sigma_bound_violation(prob, rw) is None
     X.value = np.stack([np.diag([1.6, 1.0, 1.0]), np.eye(3)])
     s = np.linalg.svd(X.value, compute_uv=False).max()
-    assert first_order.sigma_bound_violation(prob, rw) == pytest.approx(s - 1.5)
+    assert first_order.sigma_bound_violation(prob, rw) == pytest.approx((s - 1.5) / s)  # per element, relative
+
+
+def test_a_crushed_element_that_breaks_its_bound_makes_a_step_redo():
+    """σmax(X_j) <= 1.5 σmin(X_j) judged per element, as the certificate σmax/σmin <= k(1 + tol) is: an element
+    1e-5 the size of the others with ratio 1.6 breaks it by (1.6 - 1.5)/1.6 relative by numpy SVD, though its
+    absolute violation (1e-6) is under 2e-5 · max(1, σmax), the scale the check used before."""
+    from singval.lowering import Rewriter
+
+    X = cp.Variable((2, 3, 3))
+    prob = cp.Problem(cp.Minimize(cp.sum(sv.sigma_max(X))), [sv.sigma_max(X) <= 1.5 * sv.sigma_min(X)])
+    rw = Rewriter(prob, anchor_mode="constant")
+    X.value = np.stack([np.eye(3), 1e-5 * np.diag([1.4, 1.0, 1.0])])
+    assert first_order.sigma_bound_violation(prob, rw) is None  # ratio 1.4 <= 1.5
+    X.value = np.stack([np.eye(3), 1e-5 * np.diag([1.6, 1.0, 1.0])])
+    s = np.linalg.svd(X.value[1], compute_uv=False)
+    assert 1e-5 * (1.6 - 1.5) < first_order.FIRST_ORDER_ACCEPT_RTOL  # the old, absolute check let it through
+    assert first_order.sigma_bound_violation(prob, rw) == pytest.approx((s[0] - 1.5 * s[-1]) / s[0])
