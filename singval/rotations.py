@@ -7,6 +7,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from singval.errors import ParameterValueError, ShapeError
+from singval.memo import keep as keep_result
 
 __all__ = ["polar", "project_to_rotations", "geodesic_angle", "is_rotation", "rotation_defects"]
 
@@ -38,6 +39,7 @@ def polar(A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """
     A = _as_square_stack(A)
     U, s, Vt = np.linalg.svd(A)
+    keep_result("svd", s, A)  # the loop's bound check after a re-anchoring takes the same singular values
     det = np.linalg.det(U @ Vt)
     sign = np.where(det < 0, -1.0, 1.0)
     U = U.copy()

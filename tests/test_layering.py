@@ -58,6 +58,7 @@ FORBIDDEN: dict[str, set[str]] = {
     "singval.errors": {"singval"},  # the base of everything: imports no other singval module
     "singval.atomic": {"singval"},
     "singval.interrupts": {"singval"},  # stop requests: standard library only, every layer may call checkpoint()
+    "singval.memo": {"singval"},  # numeric results remembered by content: numpy only, shared by every layer
 }
 
 

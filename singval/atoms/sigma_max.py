@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import hashlib
-
 import cvxpy as cp
 import numpy as np
 
 from singval.atoms._bounds import check_bound
 from singval.atoms._stack import MatrixStackAtom, check_square_stack
+from singval.memo import singular_values
 
 __all__ = ["SigmaMax", "sigma_max", "check_square_stack"]
 
@@ -31,19 +30,13 @@ class SigmaMax(MatrixStackAtom):
         super().validate_arguments()
 
     def numeric(self, values: list[np.ndarray]) -> np.ndarray:
-        """σmax of the value, shape ``()`` or ``(m,)``; the last one is remembered by content.
+        """σmax of the value, shape ``()`` or ``(m,)`` (numpy SVD, remembered by content: :mod:`singval.memo`).
 
         CVXPY evaluates the atom once per constraint and per ``value`` read, and the loop's bound check reads
         every constraint's violation after each step: a stack of m matrices was SVD'd four times per check.
         """
-        A = np.ascontiguousarray(values[0], dtype=float)
-        key = (A.shape, hashlib.blake2b(A.tobytes(), digest_size=16).digest())
-        memo: tuple[object, np.ndarray] | None = getattr(self, "_numeric_memo", None)
-        if memo is not None and memo[0] == key:
-            return memo[1].copy()
-        out: np.ndarray = np.linalg.svd(A, compute_uv=False)[..., 0]
-        self._numeric_memo = (key, out)
-        return out.copy()
+        out: np.ndarray = singular_values(values[0])[..., 0].copy()
+        return out
 
     def __le__(self, other: object) -> cp.constraints.Inequality:
         check_bound(other, "sigma_max", "<=")

@@ -10,6 +10,7 @@ from singval.atoms._bounds import check_bound
 from singval.atoms._stack import MatrixStackAtom, check_square_stack
 from singval.atoms.anchor import Anchor
 from singval.errors import ShapeError
+from singval.memo import remembered
 
 __all__ = ["SigmaMin", "sigma_min", "anchored_minorant"]
 
@@ -64,9 +65,12 @@ class SigmaMin(MatrixStackAtom):
         return [self.anchor]
 
     def numeric(self, values: list[np.ndarray]) -> np.ndarray:
+        """``λmin(sym(Rᵀ A))`` for the anchor's value ``R``, shape ``()`` or ``(m,)``; remembered by the content of
+        ``A`` and ``R`` (:mod:`singval.memo`: the loop's bound check reads it per constraint and per ``value``)."""
         R = self.anchor.value
         assert R is not None  # an Anchor always holds rotations (its value setter refuses None)
-        return anchored_minorant(values[0], R)
+        out: np.ndarray = remembered("minorant", anchored_minorant, values[0], R).copy()
+        return out
 
     def __ge__(self, other: object) -> cp.constraints.Inequality:
         check_bound(other, "sigma_min", ">=")

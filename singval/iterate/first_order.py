@@ -83,8 +83,8 @@ def redo_tighter(driver: Any, backend: Any, options: dict[str, Any], anchors_bef
     rewriter = driver.rewriter
     for a, v in zip(rewriter.anchors, anchors_before, strict=True):
         a.value = v
-    log.info("iteration %d: %s's map missed the bounds by %.3g (relative); redoing the step at eps/%g", index, backend.name,
-             violation, TIGHTER_EPS_FACTOR)
+    log.info("iteration %d: %s's map missed the bounds by %.3g (relative); redoing the step at eps/%g", index,
+             backend.name, violation, TIGHTER_EPS_FACTOR)
     saved = driver.session
     driver.session = backend.session(rewriter, tighter_options(options), warm_start=False,
                                      margin=backend.bound_margin(options))

@@ -9,6 +9,7 @@ from singval.atoms.sigma_max import SigmaMax
 from singval.atoms.sigma_min import SigmaMin
 from singval.iterate.result import AtomCertificate
 from singval.lowering.rewrite import Rewriter
+from singval.memo import singular_values
 from singval.rotations import project_to_rotations
 
 __all__ = ["Point", "INACCURATE_VIOLATION_RTOL", "n_cones", "n_elements", "anchored_values", "reanchor", "step_size",
@@ -90,7 +91,7 @@ def _singular_values(atoms: list[SigmaMax | SigmaMin]) -> dict[int, np.ndarray] 
         if val is None:
             return None
         if id(atom) not in out:
-            out[id(atom)] = np.linalg.svd(np.asarray(val, dtype=float), compute_uv=False)
+            out[id(atom)] = singular_values(val)  # remembered by content: the atoms' own values share it
     return out
 
 

@@ -170,3 +170,32 @@ def test_sigma_max_value_follows_its_argument_after_the_memo():
         assert np.allclose(atom.value, np.linalg.svd(A, compute_uv=False)[:, 0], rtol=1e-14, atol=0)
     X.value = 2 * A  # same shape, new content
     assert np.allclose(atom.value, 2 * np.linalg.svd(A, compute_uv=False)[:, 0], rtol=1e-14, atol=0)
+
+
+def test_sigma_min_value_follows_its_argument_and_anchor_after_the_memo():
+    """``SigmaMin.numeric`` is remembered by the content of the argument and of the anchor: a new anchor or a new
+    argument gives the new λmin(sym(Rᵀ A)) (numpy eigvalsh written here), and the result is a copy."""
+    import cvxpy as cp
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    import singval as sv
+
+    def minorant(A, R):
+        B = np.swapaxes(R, -1, -2) @ A
+        return np.linalg.eigvalsh(0.5 * (B + np.swapaxes(B, -1, -2)))[..., 0]
+
+    rng = np.random.default_rng(4)
+    X = cp.Variable((4, 3, 3))
+    R1, R2 = (Rotation.random(4, random_state=s).as_matrix() for s in (1, 2))
+    atom = sv.sigma_min(X, R1)
+    A = rng.normal(size=(4, 3, 3))
+    X.value = A
+    got = atom.value
+    assert np.allclose(got, minorant(A, R1), rtol=1e-13, atol=1e-15)
+    got[:] = 99.0
+    assert np.allclose(atom.value, minorant(A, R1), rtol=1e-13, atol=1e-15)
+    atom.anchor.value = R2  # same argument, new anchor
+    assert np.allclose(atom.value, minorant(A, R2), rtol=1e-13, atol=1e-15)
+    X.value = 3 * A
+    assert np.allclose(atom.value, minorant(3 * A, R2), rtol=1e-13, atol=1e-15)

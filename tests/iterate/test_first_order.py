@@ -100,5 +100,5 @@ def test_a_crushed_element_that_breaks_its_bound_makes_a_step_redo():
     assert first_order.sigma_bound_violation(prob, rw) is None  # ratio 1.4 <= 1.5
     X.value = np.stack([np.eye(3), 1e-5 * np.diag([1.6, 1.0, 1.0])])
     s = np.linalg.svd(X.value[1], compute_uv=False)
-    assert 1e-5 * (1.6 - 1.5) < first_order.FIRST_ORDER_ACCEPT_RTOL  # the old, absolute check let it through
+    assert first_order.FIRST_ORDER_ACCEPT_RTOL > 1e-5 * (1.6 - 1.5)  # the old, absolute check let it through
     assert first_order.sigma_bound_violation(prob, rw) == pytest.approx((s[0] - 1.5 * s[-1]) / s[0])

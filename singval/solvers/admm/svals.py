@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from singval.memo import singular_values
 from singval.solvers.admm import kernels
 
 __all__ = ["MIN_ELEMENTS", "fast_svals_det3", "svals_det"]
@@ -62,7 +63,7 @@ if kernels.AVAILABLE:
 
 def _numpy_svals_det(A: Array) -> tuple[Array, Array]:
     """numpy's singular values (m, d) and determinants (m,)."""
-    s = np.asarray(np.linalg.svd(A, compute_uv=False), dtype=np.float64)
+    s = np.asarray(singular_values(A), dtype=np.float64)  # remembered: the loop checks this map again
     return s, np.asarray(np.linalg.det(A), dtype=np.float64)
 
 
