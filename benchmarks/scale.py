@@ -34,7 +34,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
-from csvrows import read_rows  # noqa: E402
+from csvrows import read_rows, write_rows  # noqa: E402
 
 #: vertex grids (nx, ny, nz) of one shape (length 6 × width): 6 (nx-1)(ny-1)(nz-1) tets
 SIZES = {f"{k}": (6 * a + 1, a + 1, a + 1) for k, a in
@@ -215,12 +215,7 @@ def main() -> None:
 
 
 def _write(out: Path, rows: list[dict], args) -> None:
-    import csv
-
-    with open(out.with_suffix(".csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=sorted({k for r in rows for k in r}))
-        w.writeheader()
-        w.writerows(rows)
+    write_rows(out.with_suffix(".csv"), rows)
     slope = plot(rows, out.with_suffix(".png"))
     head = (f"# scale: twisted and bent bar, ARAP + bcd({K:g}), SINGVAL_ADMM\n\n"
             f"Machine: {platform.machine()}, {os.cpu_count()} cores shared with other jobs (load in the last "
