@@ -57,7 +57,7 @@ class AdmmOptions:
         the bound, (b) the objective at ``x`` is below the start's by at least ``inexact_decrease``
         times ``max(1, |f_start|)``, and (c) the map itself meets the (untightened) bound by SVD
         to ``certify_tol`` with no flipped element, the same test the exact stop applies. (b)
-        keeps the loop's objective strictly decreasing and, as it is 10× the loop's tolerance,
+        keeps the loop's objective strictly decreasing and, as it is above the loop's tolerance (2× in the presets),
         never lets the loop stop on an inexact step: once the decrease stalls every solve runs to
         the full stopping test, as without this option.
     inexact_every : int
@@ -99,7 +99,7 @@ class AdmmOptions:
     inexact_every: int = 25
     inexact_margin: float = 1e-3
     inexact_rho: float = 2.0
-    inexact_decrease: float = 1e-4
+    inexact_decrease: float = 2e-5
     numba: bool = True
     linsolve: str = "auto"
     anderson: int = 0

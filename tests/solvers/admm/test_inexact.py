@@ -82,3 +82,12 @@ def test_the_loop_with_inexact_steps_ends_where_clarabel_does(monkeypatch):
 def test_small_problems_solve_exactly_by_default(monkeypatch):
     _, offers = run(monkeypatch)
     assert offers == []  # below INEXACT_MIN_ELEMENTS nothing is offered
+
+
+def test_the_presets_never_let_the_loop_stop_on_an_inexact_step():
+    """An inexact stop needs a decrease of inexact_decrease · max(1, |f|); the loop stops on a decrease of at most
+    tol · max(1, |f|): so each preset's inexact_decrease must be above its loop tolerance."""
+    from singval.solvers.presets import LOOP_TOL, preset_options
+
+    for preset, tol in LOOP_TOL["SINGVAL_ADMM"].items():
+        assert preset_options("SINGVAL_ADMM", preset)["inexact_decrease"] > tol, preset
