@@ -211,3 +211,33 @@ def test_an_admm_infeasible_call_from_a_feasible_start_is_redone_with_clarabel(m
     assert len(calls) == 1 and phases[-1] == ("polish", "optimal"), phases
     assert res.status == "certified" and res.certificate.flips == 0
     assert res.certificate.distortion.max() <= 1.3 * (1 + 1e-6)
+
+
+def test_bcd_starts_strictly_inside_both_copies():
+    """bcd's initial θ lies in [σmax, k σmin] for an element below the bound (t1 = θ, t2 = θ/k), so both copies'
+    projections leave the map as it is (σmax epigraph, and the anchored σmin set with the polar rotation as
+    anchor); for an element over the bound it is σmax, the tight end of the σmax copy (numpy SVD throughout)."""
+    from singval.solvers.admm.scalars import initial_theta
+
+    k = 2.0
+    rng = np.random.default_rng(5)
+    R = Rotation.random(6, random_state=6).as_matrix()
+    S = np.stack([np.diag(d) for d in ([1.0, 0.9, 0.8], [1.5, 1.0, 0.9], [1.0, 1.0, 1.0], [3.0, 1.0, 0.5],
+                                       [1.2, 1.1, 0.7], [1.8, 1.0, 1.0])])
+    A = R @ S + 1e-3 * rng.standard_normal((6, 3, 3))
+    s = np.linalg.svd(A, compute_uv=False)
+    theta = initial_theta("bcd", s, k)
+    inside = s[:, 0] <= k * s[:, -1]
+    assert inside.tolist() == [True, True, True, False, True, True]
+    np.testing.assert_allclose(theta[inside], np.sqrt(s[inside, 0] * k * s[inside, -1]), rtol=1e-14)
+    assert np.array_equal(theta[~inside], s[~inside, 0])
+    # strictly inside: a map 1e-6 larger or smaller (an ADMM step's size) is still left as it is by both projections
+    U, _, Vt = np.linalg.svd(A[inside])
+    polar = U @ Vt
+    for f in (1 + 1e-6, 1 - 1e-6):
+        Y = f * A[inside]
+        Z1, t1 = project_sigma_max_epigraph(Y, theta[inside])
+        Z2, _ = project_anchored_min(Y, theta[inside] / k, polar)
+        np.testing.assert_array_equal(Z1, Y)
+        np.testing.assert_array_equal(Z2, Y)
+        np.testing.assert_array_equal(t1, theta[inside])
