@@ -95,16 +95,11 @@ def _singular_values(atoms: list[SigmaMax | SigmaMin]) -> dict[int, np.ndarray] 
     return out
 
 
-def certify_atoms(problem: cp.Problem, rewriter: Rewriter,
-                  svals: dict[int, np.ndarray] | None = None) -> AtomCertificate | None:
-    """σ range of every atom's argument by numpy SVD, flips of the ``sigma_min`` ones, worst constraint violation.
-
-    ``svals``: the atoms' singular values when the caller has them (:func:`_singular_values`).
-    """
+def certify_atoms(problem: cp.Problem, rewriter: Rewriter) -> AtomCertificate | None:
+    """σ range of every atom's argument by numpy SVD, flips of the ``sigma_min`` ones, worst constraint violation."""
+    svals = _singular_values(list(rewriter.atoms))
     if svals is None:
-        svals = _singular_values(list(rewriter.atoms))
-        if svals is None:
-            return None
+        return None
     smax, smin, flips = [], [], 0
     for atom in rewriter.atoms:  # svals holds every atom, each with a value (else it is None)
         sv = svals[id(atom)]
@@ -140,21 +135,22 @@ def _atoms_in(expr: object) -> list[SigmaMax | SigmaMin]:
     return found
 
 
-def _element_scale(con: cp.Constraint, shape: tuple[int, ...], fallback: float,
-                   svals: dict[int, np.ndarray] | None = None) -> np.ndarray | float:
-    """Per-entry scale of ``con``'s violation: the σmax of the element each entry bounds, shape ``shape``.
+def _element_scale(atoms: list[SigmaMax | SigmaMin], shape: tuple[int, ...], fallback: float,
+                   svals: dict[int, np.ndarray]) -> np.ndarray | float:
+    """Per-entry scale of a constraint's violation: the σmax of the element each entry bounds, shape ``shape``.
 
-    A constraint on a stack of matrices (``σmax(A_j) <= k σmin(A_j)``, shape (m,)) is judged per element, so a
-    crushed element (σ ~ 1e-3 of the median) counts as much as a large one; a constraint whose entries do not
-    match its atoms' stacks (a sum, a scalar) keeps ``fallback`` (``max(1, σmax)`` over all atoms).
+    ``atoms``: the constraint's singular-value atoms (:func:`_atoms_in`). A constraint on a stack of matrices
+    (``σmax(A_j) <= k σmin(A_j)``, shape (m,)) is judged per element, so a crushed element (σ ~ 1e-3 of the
+    median) counts as much as a large one; a constraint whose entries do not match its atoms' stacks (a sum, a
+    scalar) keeps ``fallback`` (``max(1, σmax)`` over all atoms).
     """
     scales = []
-    for atom in _atoms_in(con):
+    for atom in atoms:
         val = atom.args[0].value
         if val is None:
             continue
-        known = svals.get(id(atom)) if svals is not None else None
-        s = (known if known is not None else np.linalg.svd(np.asarray(val, dtype=float), compute_uv=False))[..., 0]
+        known = svals.get(id(atom))
+        s = (known if known is not None else singular_values(val))[..., 0]
         if s.shape == shape:
             scales.append(s)
     if not scales:
@@ -172,15 +168,16 @@ def breaks_bounds(problem: cp.Problem, rewriter: Rewriter, rtol: float = INACCUR
     constraints against ``max(1, σmax)`` over all atoms, or not at all with ``bounds_only``. Returns
     ``violation / scale`` of the worst entry.
     """
-    svals = _singular_values(list(rewriter.atoms))  # one SVD per atom, shared by the certificate and the scales
+    svals = _singular_values(list(rewriter.atoms))  # one SVD per atom, shared by the scales
     if svals is None:
         return None
-    cert = certify_atoms(problem, rewriter, svals)
-    if cert is None:
-        return None
-    fallback = max(1.0, cert.sigma_max) if np.isfinite(cert.sigma_max) else 1.0
+    sigma_max = max((float(sv[..., 0].max()) for sv in svals.values()), default=float("nan"))
+    fallback = max(1.0, sigma_max) if np.isfinite(sigma_max) else 1.0
     worst = 0.0
     for con in problem.constraints:
+        atoms = _atoms_in(con)
+        if bounds_only and not atoms:
+            continue
         try:
             v = con.violation()
         except (ValueError, TypeError):
@@ -188,10 +185,7 @@ def breaks_bounds(problem: cp.Problem, rewriter: Rewriter, rtol: float = INACCUR
         if v is None or not np.size(v):
             continue
         v = np.asarray(v, dtype=float)
-        has_atoms = bool(_atoms_in(con))
-        if bounds_only and not has_atoms:
-            continue
-        scale = _element_scale(con, v.shape, fallback, svals) if has_atoms else fallback
+        scale = _element_scale(atoms, v.shape, fallback, svals) if atoms else fallback
         worst = max(worst, float(np.max(v / scale)))
     return worst if worst > rtol else None
 
