@@ -38,13 +38,8 @@ def remembered(tag: str, fn: Callable[..., np.ndarray], *arrays: np.ndarray) -> 
     key = content_key(tag, *args)
     out = _store.get(key)
     if out is None:
-        out = np.asarray(fn(*args))
-        out.setflags(write=False)
-        _store[key] = out
-        while len(_store) > SIZE:
-            _store.popitem(last=False)
-    else:
-        _store.move_to_end(key)
+        return _put(key, fn(*args))
+    _store.move_to_end(key)
     return out
 
 
@@ -52,11 +47,17 @@ def keep(tag: str, value: np.ndarray, *arrays: np.ndarray) -> None:
     """Remember ``value`` as the result for ``arrays`` under ``tag`` (a caller that computed it on the way:
     :func:`singval.rotations.polar` keeps the singular values of its SVD)."""
     args = tuple(np.ascontiguousarray(a, dtype=float) for a in arrays)
-    out = np.array(value, dtype=float)
+    _put(content_key(tag, *args), np.array(value, dtype=float))
+
+
+def _put(key: tuple, value: np.ndarray) -> np.ndarray:
+    """Store ``value`` (made read-only) under ``key``, dropping the oldest beyond :data:`SIZE`; returns it."""
+    out = np.asarray(value)
     out.setflags(write=False)
-    _store[content_key(tag, *args)] = out
+    _store[key] = out
     while len(_store) > SIZE:
         _store.popitem(last=False)
+    return out
 
 
 def _svd_values(A: np.ndarray) -> np.ndarray:

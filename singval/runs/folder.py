@@ -80,6 +80,11 @@ def _stager_alive(staging: Path) -> bool:
     return now == "?" or start == "?" or now == start
 
 
+def _staging_prefix(out: Path) -> str:
+    """Name prefix of ``out``'s staging folders (beside it, hidden): ``.<name>.partial-``."""
+    return f".{out.name}.partial-"
+
+
 def remove_dead_staging(out: Path, keep: Path | None = None) -> list[Path]:
     """Remove the staging folders of ``out`` left by processes that are gone (a ``kill -9`` mid-run).
 
@@ -90,7 +95,7 @@ def remove_dead_staging(out: Path, keep: Path | None = None) -> list[Path]:
     """
     out = Path(out).absolute()
     gone = []
-    for p in out.parent.glob(f".{out.name}.partial-*"):
+    for p in out.parent.glob(_staging_prefix(out) + "*"):
         if p != keep and p.is_dir() and not _stager_alive(p):
             log.info("removing %s, left by a run that was killed", p)
             shutil.rmtree(p, ignore_errors=True)
@@ -108,7 +113,7 @@ def discard_own_staging(out: Path) -> list[Path]:
     """
     out = Path(out).absolute()
     me = (os.getpid(), _pid_start(os.getpid()))
-    mine = [p for p in out.parent.glob(f".{out.name}.partial-*") if _stager(p) == me]
+    mine = [p for p in out.parent.glob(_staging_prefix(out) + "*") if _stager(p) == me]
     for p in mine:
         shutil.rmtree(p, ignore_errors=True)
     return mine
@@ -155,11 +160,11 @@ class StagedFolder:
 
     def __init__(self, out: Path) -> None:
         self.out = Path(out).absolute()
-        self.path = self.out.parent / f".{self.out.name}.partial-"  # until created
+        self.path = self.out.parent / _staging_prefix(self.out)  # until created
         self.committed: Path | None = None
         try:
             self.out.parent.mkdir(parents=True, exist_ok=True)
-            self.path = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.partial-", dir=self.out.parent))
+            self.path = Path(tempfile.mkdtemp(prefix=_staging_prefix(self.out), dir=self.out.parent))
             os.chmod(self.path, 0o755)
             (self.path / MARKER).write_text(_staging_marker(os.getpid()), encoding="utf-8")
         except OSError as exc:
