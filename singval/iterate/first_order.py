@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["FIRST_ORDER_ACCEPT_RTOL", "TIGHTER_EPS_FACTOR", "FirstOrderGuard", "anchor_values", "redo_tighter",
-           "sigma_bound_violation", "tighter_options"]
+           "set_anchors", "sigma_bound_violation", "tighter_options"]
 
 log = logging.getLogger("singval")
 
@@ -55,6 +55,12 @@ def anchor_values(rewriter: Any) -> list[np.ndarray]:
     return [np.array(a.value, copy=True) for a in rewriter.anchors]
 
 
+def set_anchors(rewriter: Any, values: list[np.ndarray]) -> None:
+    """Give the anchors back the values :func:`anchor_values` took (a step redone or resumed from them)."""
+    for a, v in zip(rewriter.anchors, values, strict=True):
+        a.value = v
+
+
 def redo_tighter(driver: Any, backend: Any, options: dict[str, Any], anchors_before: list[np.ndarray], index: int,
                  violation: float) -> Any | None:
     """Redo step ``index`` from ``anchors_before`` at a tighter eps; its StepInfo if its map meets the bounds.
@@ -81,8 +87,7 @@ def redo_tighter(driver: Any, backend: Any, options: dict[str, Any], anchors_bef
     from singval.iterate.driver import OK
 
     rewriter = driver.rewriter
-    for a, v in zip(rewriter.anchors, anchors_before, strict=True):
-        a.value = v
+    set_anchors(rewriter, anchors_before)
     log.info("iteration %d: %s's map missed the bounds by %.3g (relative); redoing the step at eps/%g", index,
              backend.name, violation, TIGHTER_EPS_FACTOR)
     saved = driver.session

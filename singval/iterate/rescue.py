@@ -12,6 +12,7 @@ import numpy as np
 
 from singval.errors import SolverError
 from singval.iterate.driver import OK, Driver
+from singval.iterate.first_order import set_anchors
 from singval.iterate.points import Point, breaks_bounds, go_back, n_cones
 from singval.iterate.result import IterationRecord
 from singval.solvers.base import Capabilities, StepInfo
@@ -84,8 +85,7 @@ def resume(driver: Driver, anchors_before: list[np.ndarray], index: int) -> tupl
     Returns the resumed step if it solved and its point meets the bounds (:func:`breaks_bounds`), else None
     (the caller then steps back).
     """
-    for anchor, value in zip(driver.rewriter.anchors, anchors_before, strict=True):
-        anchor.value = value
+    set_anchors(driver.rewriter, anchors_before)
     log.info("iteration %d: resuming the step in %s", index, driver.solver_name)
     try:
         info, rec = driver.one("main", index, session_call="resume")
