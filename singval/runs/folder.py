@@ -9,6 +9,7 @@ and an earlier result is replaced only on request (``force``) and only once the 
 from __future__ import annotations
 
 import errno
+import glob
 import logging
 import os
 import shutil
@@ -19,7 +20,7 @@ from pathlib import Path
 from singval.errors import ConfigError, OutputError
 
 __all__ = ["DISK_ERRNOS", "MARKER", "StagedFolder", "check_destination", "discard_own_staging", "output_error",
-           "remove_dead_staging"]
+           "remove_dead_staging", "staging_folders"]
 
 log = logging.getLogger(__name__)
 
@@ -80,9 +81,42 @@ def _stager_alive(staging: Path) -> bool:
     return now == "?" or start == "?" or now == start
 
 
-def _staging_prefix(out: Path) -> str:
-    """Name prefix of ``out``'s staging folders (beside it, hidden): ``.<name>.partial-``."""
-    return f".{out.name}.partial-"
+#: The kinds of hidden folder a run leaves beside its destination: its staging folder (``partial``) and, for
+#: the moment of a forced replacement, the earlier result moved aside (``old``).
+STAGING_KINDS = ("partial", "old")
+
+
+def _staging_prefix(out: Path, kind: str = "partial") -> str:
+    """Name prefix of ``out``'s staging folders (beside it, hidden): ``.<name>.<kind>-``."""
+    return f".{out.name}.{kind}-"
+
+
+def staging_folders(out: str | Path, kinds: tuple[str, ...] = ("partial",)) -> list[Path]:
+    """The hidden folders beside ``out`` that belong to it: ``.<name>.partial-*`` (and ``.<name>.old-*``).
+
+    The name is matched literally: glob characters in it (``run[1]``, ``k*``) match only themselves, so a
+    sibling run's folders are never taken for this one's.
+
+    Parameters
+    ----------
+    out : str or Path
+        The run's destination folder (it need not exist).
+    kinds : tuple of str
+        Which of :data:`STAGING_KINDS` to list.
+
+    Returns
+    -------
+    list of Path
+        The existing entries, sorted.
+    """
+    out = Path(out).absolute()
+    found: list[Path] = []
+    for kind in kinds:
+        if kind not in STAGING_KINDS:
+            raise ValueError(f"staging kind {kind!r}: expected one of {STAGING_KINDS}")
+        pattern = os.path.join(glob.escape(str(out.parent)), glob.escape(_staging_prefix(out, kind)) + "*")
+        found += [Path(p) for p in glob.glob(pattern)]
+    return sorted(found)
 
 
 def remove_dead_staging(out: Path, keep: Path | None = None) -> list[Path]:
@@ -95,7 +129,7 @@ def remove_dead_staging(out: Path, keep: Path | None = None) -> list[Path]:
     """
     out = Path(out).absolute()
     gone = []
-    for p in out.parent.glob(_staging_prefix(out) + "*"):
+    for p in staging_folders(out):
         if p != keep and p.is_dir() and not _stager_alive(p):
             log.info("removing %s, left by a run that was killed", p)
             shutil.rmtree(p, ignore_errors=True)
@@ -113,7 +147,7 @@ def discard_own_staging(out: Path) -> list[Path]:
     """
     out = Path(out).absolute()
     me = (os.getpid(), _pid_start(os.getpid()))
-    mine = [p for p in out.parent.glob(_staging_prefix(out) + "*") if _stager(p) == me]
+    mine = [p for p in staging_folders(out) if _stager(p) == me]
     for p in mine:
         shutil.rmtree(p, ignore_errors=True)
     return mine
@@ -206,7 +240,7 @@ class StagedFolder:
                 os.rename(self.path, target)
                 self.committed = target
                 return target
-            backup = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+            backup = Path(tempfile.mkdtemp(prefix=_staging_prefix(target, "old"), dir=target.parent))
             os.rmdir(backup)
             os.rename(target, backup)
             try:

@@ -38,11 +38,11 @@ def _remove_staging(out: str | None) -> None:
     """Remove the staging folders of the run whose destination is ``out`` (``.<name>.partial-*``)."""
     if not out:
         return
-    import glob
     import shutil
 
-    dest = Path(out)
-    for p in glob.glob(os.path.join(glob.escape(str(dest.parent)), f".{glob.escape(dest.name)}.partial-*")):
+    from singval.runs.folder import staging_folders
+
+    for p in staging_folders(out):
         shutil.rmtree(p, ignore_errors=True)
 
 

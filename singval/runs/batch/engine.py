@@ -11,7 +11,6 @@ is run by one batch only; the others wait for its row.
 
 from __future__ import annotations
 
-import glob
 import hashlib
 import json
 import logging
@@ -32,6 +31,7 @@ from singval.runs.batch.plan import RunSpec, _canonical
 from singval.runs.batch.process import INTERRUPTED, Task
 from singval.runs.batch.progress import NotebookBatchProgress
 from singval.runs.batch.store import COLUMNS, FAILED, ResultStore
+from singval.runs.folder import STAGING_KINDS, staging_folders
 from singval.runs.signals import stop_on_signals
 
 __all__ = ["BatchSummary", "check_out_dir", "describe_plan", "plan_status", "row_for", "run_batch"]
@@ -125,10 +125,9 @@ def row_for(spec: RunSpec, fields: dict[str, Any], batch_id: str | None) -> dict
 def _clean_stale(out_dir: Path, folder: str) -> None:
     """Remove staging leftovers of a run (``.<folder>.partial-*``, ``.<folder>.old-*``): the folder name holds
     the run key, so they can only be this run's."""
-    for pattern in (f".{folder}.partial-*", f".{folder}.old-*"):
-        for p in glob.glob(os.path.join(glob.escape(str(out_dir)), pattern)):
-            log.info("removing the leftover %s of an interrupted run", p)
-            shutil.rmtree(p, ignore_errors=True)
+    for p in staging_folders(Path(out_dir) / folder, STAGING_KINDS):
+        log.info("removing the leftover %s of an interrupted run", p)
+        shutil.rmtree(p, ignore_errors=True)
 
 
 def check_out_dir(out_dir: str | Path) -> Path:
