@@ -8,6 +8,10 @@ the reconstruction — in one pass without numpy temporaries, using every core.
 
 from __future__ import annotations
 
+import types
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -18,13 +22,38 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps a br
 
 Array = NDArray[np.float64]
 
-__all__ = ["AVAILABLE", "PARALLEL_MIN_ELEMENTS", "project_sigma_max_epigraph3", "project_anchored_min3"]
+__all__ = ["AVAILABLE", "PARALLEL_MIN_ELEMENTS", "compile_pair", "project_sigma_max_epigraph3", "project_anchored_min3"]
 
 #: Below this many elements the serial kernels are used: thread start-up costs more than it saves
 #: (measured: the parallel kernels took 7 ms per call at 2,784 tets on a busy 2-core machine).
 PARALLEL_MIN_ELEMENTS = 20_000
 
 AVAILABLE = nb is not None
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _renamed(fn: F, suffix: str) -> F:
+    """A copy of the function ``fn`` whose name and qualified name end in ``suffix``."""
+    g = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + suffix, fn.__defaults__, fn.__closure__)
+    g.__qualname__ = fn.__qualname__ + suffix
+    g.__doc__, g.__module__ = fn.__doc__, fn.__module__
+    return cast(F, g)
+
+
+def compile_pair(body: F) -> tuple[F, F]:
+    """``(parallel, serial)`` compiled variants of the kernel ``body``, each with its own on-disk cache.
+
+    numba's cache is named after the function's qualified name and keyed by the signature, not by the
+    ``parallel`` flag: two ``njit(cache=True)`` wrappers of one function share one cache entry, so whichever
+    variant compiled first was loaded for both. The serial one usually came first (small problems, the tests),
+    and from then on every "parallel" kernel ran on one core (seen: the σmax kernel at 972,000 elements,
+    1.0 CPU-second per wall-second in both). Each variant here compiles a renamed copy of ``body``.
+    """
+    par = nb.njit(cache=True, parallel=True)(_renamed(body, "_par"))
+    ser = nb.njit(cache=True, parallel=False)(_renamed(body, "_ser"))
+    return cast(F, par), cast(F, ser)
+
 
 if AVAILABLE:
 
@@ -245,10 +274,8 @@ if AVAILABLE:
                 _anchored_rebuild(R, B, P, ls, order, sp, M, j, Z)
         return Z, sout
 
-    _sigma_max_par = nb.njit(cache=True, parallel=True)(_sigma_max_body)
-    _sigma_max_ser = nb.njit(cache=True, parallel=False)(_sigma_max_body)
-    _anchored_min_par = nb.njit(cache=True, parallel=True)(_anchored_min_body)
-    _anchored_min_ser = nb.njit(cache=True, parallel=False)(_anchored_min_body)
+    _sigma_max_par, _sigma_max_ser = compile_pair(_sigma_max_body)
+    _anchored_min_par, _anchored_min_ser = compile_pair(_anchored_min_body)
 
 
 def project_sigma_max_epigraph3(Y: Array, t: Array, fixed_t: bool) -> tuple[Array, Array]:

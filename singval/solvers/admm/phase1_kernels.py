@@ -81,8 +81,7 @@ if AVAILABLE:
                 _anchored_rebuild(R, B, P, ls, order, u, M, j, Z)
         return Z, T, xi
 
-    _prox_par = nb.njit(cache=True, parallel=True)(_prox_body)
-    _prox_ser = nb.njit(cache=True, parallel=False)(_prox_body)
+    _prox_par, _prox_ser = kernels.compile_pair(_prox_body)
 
 
 def prox_slack_min3(Y: Array, tau: Array, R: Array, c: Array, *, fixed_s: bool = False) -> tuple[Array, Array, Array]:
