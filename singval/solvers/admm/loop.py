@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from singval import interrupts
 from singval.errors import SolverError
-from singval.solvers.admm import kernels
+from singval.solvers.admm import fused, kernels
 from singval.solvers.admm.accel import Anderson
 from singval.solvers.admm.extract import StructuredProblem
 from singval.solvers.admm.linsolve import FreeSolve
@@ -83,6 +83,10 @@ class Residuals(NamedTuple):
 
 class AdmmLoop:
     """The ADMM's persistent state and its iteration for a :class:`~.extract.StructuredProblem`."""
+
+    #: the z- and dual updates may go through :mod:`.fused` (option ``fused``; phase-I, whose σmin copy has
+    #: its own z-update, cannot)
+    fuses_updates = True
 
     def __init__(self, problem: StructuredProblem, options: AdmmOptions | None = None) -> None:
         self.p = problem
@@ -250,12 +254,19 @@ class AdmmLoop:
             self.theta = theta_update(self.kind, self.T1 - self.u1, self.T2 - self.u2, self.k, self.w, self.rho,
                                       self.p.tau_in_objective)
         t1, t2 = self._scalars(self.theta)
+        run.Z1_old, run.Z2_old, run.Z3_old = self.Z1, self.Z2, self.Z3
+        run.A, run.t1, run.t2 = A, t1, t2
+        if run.use_kernels and self.fuses_updates and self.opt.fused and self.Z3 is None:
+            # the numpy lines below in one pass, with the same bits
+            self.Z1, self.T1, self.Z2, self.T2 = fused.relax_project_dual3(
+                A, alpha, run.fixed_bounds, run.R, self.Z1, self.U1, self.T1, self.u1, t1, self.Z2, self.U2,
+                self.T2, self.u2, t2)
+            return
         # over-relaxed points
         A1 = alpha * A + (1 - alpha) * self.Z1
         A2 = alpha * A + (1 - alpha) * self.Z2
         s1 = alpha * t1 + (1 - alpha) * self.T1
         s2 = alpha * t2 + (1 - alpha) * self.T2
-        run.Z1_old, run.Z2_old = self.Z1, self.Z2
         self.Z1, self.T1, self.Z2, self.T2 = self._project(run, A1 + self.U1, s1 + self.u1, A2 + self.U2, s2 + self.u2)
         if run.fixed_bounds:
             self.T1, self.T2 = t1.copy(), t2.copy()
@@ -263,13 +274,11 @@ class AdmmLoop:
         self.U2 += A2 - self.Z2
         self.u1 += s1 - self.T1
         self.u2 += s2 - self.T2
-        run.Z3_old = self.Z3
         if self.Z3 is not None:
             assert self.U3 is not None and run.budget is not None
             A3 = alpha * A + (1 - alpha) * self.Z3
             self.Z3 = project_ball(A3 + self.U3, self.ball_w, run.budget)
             self.U3 += A3 - self.Z3
-        run.A, run.t1, run.t2 = A, t1, t2
 
     # ------------------------------------------------------------ residuals
     def _residuals(self, run: Run) -> Residuals:

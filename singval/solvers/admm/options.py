@@ -41,6 +41,10 @@ class AdmmOptions:
         divided by 4 (at most three times) and the iteration goes on.
     numba : bool
         Use the numba kernels (:mod:`.kernels`) for 3×3 projections when numba is installed.
+    fused : bool
+        With the numba kernels: over-relaxation, projections and dual updates of the σmax and σmin copies in
+        one pass (:mod:`.fused`; the same iterates to the last bit as the numpy lines, which ``False`` keeps
+        for comparison). Not for energy budgets (a third copy) or phase-I.
     linsolve : str
         Factorisation of the x-update matrix (:mod:`.linsolve`): ``"auto"`` (the fastest
         installed), ``"cholespy"`` or ``"superlu"``.
@@ -75,7 +79,7 @@ class AdmmOptions:
         at 40, 80 was worse than 40; the map's bound violation, the slowest quantity, falls faster.
     inexact_decrease : float
         Least decrease of an inexact step, relative to ``max(1, |objective|)`` like the loop's
-        ``tol``; keep it >= 10 × that ``tol`` (the presets do).
+        ``tol``; keep it above that ``tol`` (the presets: 2×), so the loop never stops on an inexact step.
     eqc_max_iters : int
         Iterations per solve for eqc. An eqc step needs no exact ``τ``: the caller certifies
         each map's distortion by SVD and lowers ``k`` to it; the ADMM state carries over to the
@@ -101,5 +105,6 @@ class AdmmOptions:
     inexact_rho: float = 2.0
     inexact_decrease: float = 2e-5
     numba: bool = True
+    fused: bool = True
     linsolve: str = "auto"
     anderson: int = 0

@@ -147,6 +147,8 @@ class AdmmPhase1(AdmmLoop):
     z-update.
     """
 
+    fuses_updates = False  # the σmin copy's z-update is the slack prox, not the fused pass's projection
+
     def __init__(self, problem: StructuredProblem, options: AdmmOptions | None = None,
                  max_iters: int = 3000) -> None:
         super().__init__(problem, options)

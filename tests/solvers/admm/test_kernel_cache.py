@@ -13,12 +13,12 @@ import sys
 
 import pytest
 
-from singval.solvers.admm import kernels, phase1_kernels
+from singval.solvers.admm import fused, kernels, phase1_kernels
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
 
 PAIRS = [(kernels._sigma_max_par, kernels._sigma_max_ser), (kernels._anchored_min_par, kernels._anchored_min_ser),
-         (phase1_kernels._prox_par, phase1_kernels._prox_ser)]
+         (phase1_kernels._prox_par, phase1_kernels._prox_ser), (fused._fused_par, fused._fused_ser)]
 
 SERIAL_FIRST = """
 import numpy as np
