@@ -41,6 +41,9 @@ log = logging.getLogger("singval")
 #: what one iteration tells the loop: solve again (same index), go on (next index), or stop
 RETRY, NEXT, STOP = "retry", "next", "stop"
 
+#: the current point's bound verdict is not known yet
+UNJUDGED = "unjudged"
+
 
 class MainPhase:
     """The main re-anchoring iterations of one :func:`~singval.solve` call and where they ended.
@@ -152,18 +155,21 @@ class MainPhase:
             log.warning(self.message)
             return STOP
         missed = info.status == cp.OPTIMAL_INACCURATE
+        judged: float | None | str = UNJUDGED
         if self.guard is not None:
             info, missed = self.guard.check(self.driver, self.index, info)  # a missing step is redone tighter once
         elif self.first_order and not missed:
             # a first-order method's "optimal" map can still break the bounds (SINGVAL_ADMM stops after three
             # tightenings of its SVD check: frog-liver's 30k-tet repair region, 1.5e-3 over): judged as inaccurate
-            missed = breaks_bounds(self.driver.problem, self.driver.rewriter) is not None
+            judged = breaks_bounds(self.driver.problem, self.driver.rewriter)
+            missed = judged is not None
         if missed:
             kept = self._inaccurate(info, rec)
             if kept is None:
                 return STOP
             info, rec = kept
-        return self._accept(info, rec)
+            judged = UNJUDGED  # the point may have changed (resumed)
+        return self._accept(info, rec, judged)
 
     def _gave_up(self, info: StepInfo) -> bool:
         """The backend gave up (``gives_up_infeasible``) on the first solve from a start that meets the bounds."""
@@ -254,10 +260,12 @@ class MainPhase:
         self.good = point  # what a later polish falls back to
         self.message = step_back(self.driver, point, self.rescue, self.index, message)
 
-    def _accept(self, info: StepInfo, rec: IterationRecord) -> str:
+    def _accept(self, info: StepInfo, rec: IterationRecord, judged: float | None | str = UNJUDGED) -> str:
+        """Accept the current point; ``judged`` is its :func:`breaks_bounds` verdict when already taken (at 972,000
+        tets one verdict costs 1.6 s: the atoms' values, their SVDs and the content keys), else :data:`UNJUDGED`."""
         d = self.driver
         self.good = snapshot(d.problem)
-        if breaks_bounds(d.problem, d.rewriter) is None:
+        if (breaks_bounds(d.problem, d.rewriter) if judged == UNJUDGED else judged) is None:
             self.certified, self.certified_at = self.good, f"iteration {self.index}"
         prev = self.prev_obj
         if prev is not None and info.objective > prev + 10 * d.tol * max(1.0, abs(prev)):
