@@ -59,6 +59,7 @@ FORBIDDEN: dict[str, set[str]] = {
     "singval.atomic": {"singval"},
     "singval.interrupts": {"singval"},  # stop requests: standard library only, every layer may call checkpoint()
     "singval.memo": {"singval"},  # numeric results remembered by content: numpy only, shared by every layer
+    "singval.linalg3": {"singval"},  # numba 3×3 pieces (the ADMM kernels, the rotations): numpy and numba only
 }
 
 

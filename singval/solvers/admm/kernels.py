@@ -8,90 +8,27 @@ the reconstruction — in one pass without numpy temporaries, using every core.
 
 from __future__ import annotations
 
-import types
-from collections.abc import Callable
-from typing import Any, TypeVar, cast
-
 import numpy as np
 from numpy.typing import NDArray
 
-try:
+from singval import linalg3
+
+if linalg3.AVAILABLE:
     import numba as nb
-except ImportError:  # pragma: no cover - numba is a dependency; this keeps a broken install usable
-    nb = None  # type: ignore[assignment]
 
 Array = NDArray[np.float64]
 
 __all__ = ["AVAILABLE", "PARALLEL_MIN_ELEMENTS", "compile_pair", "project_sigma_max_epigraph3", "project_anchored_min3"]
 
-#: Below this many elements the serial kernels are used: thread start-up costs more than it saves
-#: (measured: the parallel kernels took 7 ms per call at 2,784 tets on a busy 2-core machine).
-PARALLEL_MIN_ELEMENTS = 20_000
-
-AVAILABLE = nb is not None
-
-F = TypeVar("F", bound=Callable[..., Any])
-
-
-def _renamed(fn: F, suffix: str) -> F:
-    """A copy of the function ``fn`` whose name and qualified name end in ``suffix``."""
-    g = types.FunctionType(fn.__code__, fn.__globals__, fn.__name__ + suffix, fn.__defaults__, fn.__closure__)
-    g.__qualname__ = fn.__qualname__ + suffix
-    g.__doc__, g.__module__ = fn.__doc__, fn.__module__
-    return cast(F, g)
-
-
-def compile_pair(body: F) -> tuple[F, F]:
-    """``(parallel, serial)`` compiled variants of the kernel ``body``, each with its own on-disk cache.
-
-    numba's cache is named after the function's qualified name and keyed by the signature, not by the
-    ``parallel`` flag: two ``njit(cache=True)`` wrappers of one function share one cache entry, so whichever
-    variant compiled first was loaded for both. The serial one usually came first (small problems, the tests),
-    and from then on every "parallel" kernel ran on one core (seen: the σmax kernel at 972,000 elements,
-    1.0 CPU-second per wall-second in both). Each variant here compiles a renamed copy of ``body``.
-    """
-    par = nb.njit(cache=True, parallel=True)(_renamed(body, "_par"))
-    ser = nb.njit(cache=True, parallel=False)(_renamed(body, "_ser"))
-    return cast(F, par), cast(F, ser)
-
+PARALLEL_MIN_ELEMENTS = linalg3.PARALLEL_MIN_ELEMENTS
+AVAILABLE = linalg3.AVAILABLE
+compile_pair = linalg3.compile_pair
 
 if AVAILABLE:
-
-    @nb.njit(cache=True, inline="always")
-    def _jacobi3(a: Array, v: Array) -> None:
-        """Diagonalise the symmetric 3×3 ``a`` in place; eigenvectors into the columns of ``v``."""
-        for i in range(3):
-            for j in range(3):
-                v[i, j] = 1.0 if i == j else 0.0
-        for _ in range(16):
-            off = a[0, 1] * a[0, 1] + a[0, 2] * a[0, 2] + a[1, 2] * a[1, 2]
-            scale = a[0, 0] * a[0, 0] + a[1, 1] * a[1, 1] + a[2, 2] * a[2, 2]
-            if off <= 1e-32 * scale or off == 0.0:
-                return
-            for p in range(2):
-                for q in range(p + 1, 3):
-                    apq = a[p, q]
-                    if apq == 0.0:
-                        continue
-                    theta = (a[q, q] - a[p, p]) / (2.0 * apq)
-                    t = (1.0 if theta >= 0 else -1.0) / (abs(theta) + np.sqrt(theta * theta + 1.0))
-                    c = 1.0 / np.sqrt(t * t + 1.0)
-                    s = t * c
-                    for k in range(3):
-                        akp = a[k, p]
-                        akq = a[k, q]
-                        a[k, p] = c * akp - s * akq
-                        a[k, q] = s * akp + c * akq
-                    for k in range(3):
-                        apk = a[p, k]
-                        aqk = a[q, k]
-                        a[p, k] = c * apk - s * aqk
-                        a[q, k] = s * apk + c * aqk
-                    for k in range(3):
-                        vkp = v[k, p]
-                        vkq = v[k, q]
-                        v[k, p] = c * vkp - s * vkq
-                        v[k, q] = s * vkp + c * vkq
+    # the 3×3 pieces shared with svals, fused, phase1_kernels and the rotations (inlined by numba)
+    _chunk = linalg3._chunk
+    _jacobi3 = linalg3._jacobi3
+    _order3_desc = linalg3._order3_desc
 
     @nb.njit(cache=True, inline="always")
     def _pd3(s00: float, s01: float, s02: float, s11: float, s12: float, s22: float) -> bool:
@@ -102,29 +39,6 @@ if AVAILABLE:
             return False
         det = s00 * (s11 * s22 - s12 * s12) - s01 * (s01 * s22 - s12 * s02) + s02 * (s01 * s12 - s11 * s02)
         return det > 0.0
-
-    @nb.njit(cache=True, inline="always")
-    def _order3_desc(l0: float, l1: float, l2: float, out: NDArray[np.int64]) -> None:
-        """Indices of (l0, l1, l2) in descending order into ``out`` (no allocation)."""
-        i0, i1, i2 = 0, 1, 2
-        v0, v1, v2 = l0, l1, l2
-        if v0 < v1:
-            i0, i1 = i1, i0
-            v0, v1 = v1, v0
-        if v1 < v2:
-            i1, i2 = i2, i1
-            v1, v2 = v2, v1
-        if v0 < v1:
-            i0, i1 = i1, i0
-            v0, v1 = v1, v0
-        out[0] = i0
-        out[1] = i1
-        out[2] = i2
-
-    @nb.njit(cache=True, inline="always")
-    def _chunk(ch: int, m: int, nchunks: int) -> tuple[int, int]:
-        """Elements ``lo:hi`` of chunk ``ch`` when ``m`` elements are cut into ``nchunks`` (the prange unit)."""
-        return ch * m // nchunks, (ch + 1) * m // nchunks
 
     @nb.njit(cache=True, inline="always")
     def _scratch() -> tuple[Array, Array, Array, Array, Array, NDArray[np.int64]]:
