@@ -7,6 +7,8 @@ separate caches), and :func:`rotations3`, the det-corrected polar rotation of ev
 
 from __future__ import annotations
 
+import os
+import time
 import types
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
@@ -21,11 +23,55 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps a br
 
 Array = NDArray[np.float64]
 
-__all__ = ["AVAILABLE", "PARALLEL_MIN_ELEMENTS", "compile_pair", "rotations3"]
+__all__ = ["AVAILABLE", "PARALLEL_IDLE_MIN_ELEMENTS", "PARALLEL_MIN_ELEMENTS", "compile_pair", "rotations3",
+           "use_parallel"]
 
-#: Below this many elements the serial kernels are used: thread start-up costs more than it saves
-#: (measured: the parallel kernels took 7 ms per call at 2,784 tets on a busy 2-core machine).
+#: From this many elements the parallel kernels are always used.
 PARALLEL_MIN_ELEMENTS = 20_000
+
+#: From this many elements the parallel kernels are used while the machine has a core to spare (1-min load
+#: average below the cores less a half). Measured on the twisted bar (``scale.py``'s problem, bcd(3)): on a
+#: quiet machine 8k tets 3.8 → 2.4 s and 2k 1.43 → 0.97 s with the same iterates; with both cores taken by
+#: two other processes the parallel kernels made the 8k run 6.0 → 8.5 s, as each parallel region waits for
+#: a core.
+PARALLEL_IDLE_MIN_ELEMENTS = 2_000
+
+#: Seconds a reading of the load average is reused.
+LOAD_READ_EVERY = 1.0
+
+_load_seen: list[float] = [-1e9, 0.0]  # when, and what
+
+
+def _machine_busy() -> bool:
+    """Whether the 1-min load average leaves no core to spare (read at most every :data:`LOAD_READ_EVERY` s)."""
+    now = time.monotonic()
+    if now - _load_seen[0] > LOAD_READ_EVERY:
+        try:
+            _load_seen[1] = os.getloadavg()[0]
+        except OSError:  # pragma: no cover - no load average on this platform
+            _load_seen[1] = 0.0
+        _load_seen[0] = now
+    return _load_seen[1] > (os.cpu_count() or 1) - 0.5
+
+
+def use_parallel(m: int) -> bool:
+    """Whether a kernel over ``m`` elements should take its parallel variant (the results are the same).
+
+    Parameters
+    ----------
+    m : int
+        Number of elements.
+
+    Returns
+    -------
+    bool
+        True from :data:`PARALLEL_MIN_ELEMENTS`; from :data:`PARALLEL_IDLE_MIN_ELEMENTS` while the machine is
+        not busy (:func:`_machine_busy`); else False.
+    """
+    if m >= PARALLEL_MIN_ELEMENTS:
+        return True
+    return m >= PARALLEL_IDLE_MIN_ELEMENTS and not _machine_busy()
+
 
 AVAILABLE = nb is not None
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from singval import linalg3
 from singval.solvers.admm import kernels
 
 Array = NDArray[np.float64]
@@ -211,5 +212,5 @@ def relax_project_dual3(A: Array, alpha: float, fixed: bool, R: Array, Z1: Array
     Z1, T1, Z2, T2 : ndarray, shapes (m, 3, 3), (m,), (m, 3, 3), (m,)
         The new copies (new arrays: the old ones stay for the residuals).
     """
-    fn = _fused_par if len(A) >= kernels.PARALLEL_MIN_ELEMENTS else _fused_ser
+    fn = _fused_par if linalg3.use_parallel(len(A)) else _fused_ser
     return fn(A, float(alpha), bool(fixed), R, Z1, U1, T1, u1, t1, Z2, U2, T2, u2, t2)

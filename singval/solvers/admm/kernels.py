@@ -194,7 +194,7 @@ if AVAILABLE:
 
 def project_sigma_max_epigraph3(Y: Array, t: Array, fixed_t: bool) -> tuple[Array, Array]:
     """Projection onto ``{σmax(Z) <= t}`` for (m, 3, 3) stacks (see :func:`.projections.project_sigma_max_epigraph`)."""
-    fn = _sigma_max_par if len(Y) >= PARALLEL_MIN_ELEMENTS else _sigma_max_ser
+    fn = _sigma_max_par if linalg3.use_parallel(len(Y)) else _sigma_max_ser
     return fn(Y, t, fixed_t)
 
 
@@ -203,5 +203,5 @@ def project_anchored_min3(Y: Array, s: Array, R: Array, fixed_s: bool) -> tuple[
 
     See :func:`.projections.project_anchored_min`.
     """
-    fn = _anchored_min_par if len(Y) >= PARALLEL_MIN_ELEMENTS else _anchored_min_ser
+    fn = _anchored_min_par if linalg3.use_parallel(len(Y)) else _anchored_min_ser
     return fn(Y, s, R, fixed_s)

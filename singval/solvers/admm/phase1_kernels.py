@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from singval import linalg3
 from singval.solvers.admm import kernels
 
 Array = NDArray[np.float64]
@@ -103,7 +104,7 @@ def prox_slack_min3(Y: Array, tau: Array, R: Array, c: Array, *, fixed_s: bool =
     """
     if not AVAILABLE:
         raise RuntimeError("numba is not installed")
-    fn = _prox_par if len(Y) >= kernels.PARALLEL_MIN_ELEMENTS else _prox_ser
+    fn = _prox_par if linalg3.use_parallel(len(Y)) else _prox_ser
     args = (np.ascontiguousarray(Y, dtype=np.float64), np.ascontiguousarray(tau, dtype=np.float64),
             np.ascontiguousarray(R, dtype=np.float64), np.ascontiguousarray(c, dtype=np.float64))
     return fn(*args, bool(fixed_s))

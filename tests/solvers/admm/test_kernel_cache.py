@@ -48,3 +48,15 @@ def test_the_parallel_kernel_runs_parallel_after_the_serial_one_was_cached(tmp_p
         assert out.returncode == 0, out.stderr[-2000:]
     assert any(tmp_path.joinpath("cache").rglob("*_ser-*.nbi"))  # the serial variant was cached first
     assert out.stdout.strip() in {"omp", "tbb", "workqueue"}
+
+
+def test_mid_sizes_go_parallel_only_on_an_idle_machine(monkeypatch):
+    from singval import linalg3
+
+    cores = os.cpu_count() or 1
+    for load, idle in ((0.2, True), (cores + 3.0, False)):
+        monkeypatch.setattr(linalg3.os, "getloadavg", lambda load=load: (load, load, load))
+        monkeypatch.setattr(linalg3, "_load_seen", [-1e9, 0.0])  # no reading kept from before
+        assert linalg3.use_parallel(linalg3.PARALLEL_MIN_ELEMENTS)  # large: always
+        assert linalg3.use_parallel(linalg3.PARALLEL_IDLE_MIN_ELEMENTS) is idle
+        assert not linalg3.use_parallel(linalg3.PARALLEL_IDLE_MIN_ELEMENTS - 1)  # small: never
