@@ -24,34 +24,69 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps a br
 Array = NDArray[np.float64]
 
 __all__ = ["AVAILABLE", "PARALLEL_IDLE_MIN_ELEMENTS", "PARALLEL_MIN_ELEMENTS", "compile_pair", "rotations3",
-           "use_parallel"]
+           "machine_busy", "use_parallel"]
 
 #: From this many elements the parallel kernels are always used.
 PARALLEL_MIN_ELEMENTS = 20_000
 
-#: From this many elements the parallel kernels are used while the machine has a core to spare (1-min load
-#: average below the cores less a half). Measured on the twisted bar (``scale.py``'s problem, bcd(3)): on a
-#: quiet machine 8k tets 3.8 → 2.4 s and 2k 1.43 → 0.97 s with the same iterates; with both cores taken by
-#: two other processes the parallel kernels made the 8k run 6.0 → 8.5 s, as each parallel region waits for
-#: a core.
+#: From this many elements the parallel kernels are used while the other processes leave a core to spare
+#: (:func:`machine_busy`). Measured on the twisted bar (``scale.py``'s problem, bcd(3)): on a quiet machine 8k
+#: tets 3.8 → 2.4 s and 2k 1.43 → 0.97 s with the same iterates; with both cores taken by two other processes
+#: the parallel kernels made the 8k run 6.0 → 8.5 s, as each parallel region waits for a core.
 PARALLEL_IDLE_MIN_ELEMENTS = 2_000
 
-#: Seconds a reading of the load average is reused.
+#: Seconds between two readings of the machine's CPU time.
 LOAD_READ_EVERY = 1.0
 
-_load_seen: list[float] = [-1e9, 0.0]  # when, and what
+#: Other processes using more than this many cores make the machine busy.
+BUSY_CORES = 0.5
 
 
-def _machine_busy() -> bool:
-    """Whether the 1-min load average leaves no core to spare (read at most every :data:`LOAD_READ_EVERY` s)."""
-    now = time.monotonic()
-    if now - _load_seen[0] > LOAD_READ_EVERY:
+class _CpuReading:
+    """The machine's busy CPU seconds (``/proc/stat``) less this process's own, between two readings."""
+
+    def __init__(self) -> None:
+        self.at: float | None = None
+        self.machine = 0.0
+        self.own = 0.0
+        self.busy = False
+
+    @staticmethod
+    def _machine_seconds() -> float | None:
         try:
-            _load_seen[1] = os.getloadavg()[0]
-        except OSError:  # pragma: no cover - no load average on this platform
-            _load_seen[1] = 0.0
-        _load_seen[0] = now
-    return _load_seen[1] > (os.cpu_count() or 1) - 0.5
+            with open("/proc/stat", encoding="ascii") as f:
+                ticks = [int(v) for v in f.readline().split()[1:]]
+        except (OSError, ValueError):
+            return None
+        idle = ticks[3] + (ticks[4] if len(ticks) > 4 else 0)  # idle + iowait
+        return (sum(ticks[:8]) - idle) / os.sysconf("SC_CLK_TCK")
+
+    def update(self) -> bool:
+        now = time.monotonic()
+        if self.at is not None and now - self.at < LOAD_READ_EVERY:
+            return self.busy
+        machine, own = self._machine_seconds(), time.process_time()
+        if machine is None:  # not Linux: the load average, of which this process may be one
+            self.busy = os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5 + 1.0
+        elif self.at is not None:
+            others = ((machine - self.machine) - (own - self.own)) / (now - self.at)
+            self.busy = others > BUSY_CORES
+        self.at, self.machine, self.own = now, machine or 0.0, own
+        return self.busy
+
+
+_cpu = _CpuReading()
+
+
+def machine_busy() -> bool:
+    """Whether other processes used more than :data:`BUSY_CORES` cores since the last reading (≥ 1 s ago).
+
+    Returns
+    -------
+    bool
+        False until a second reading exists.
+    """
+    return _cpu.update()
 
 
 def use_parallel(m: int) -> bool:
@@ -66,11 +101,11 @@ def use_parallel(m: int) -> bool:
     -------
     bool
         True from :data:`PARALLEL_MIN_ELEMENTS`; from :data:`PARALLEL_IDLE_MIN_ELEMENTS` while the machine is
-        not busy (:func:`_machine_busy`); else False.
+        not busy (:func:`machine_busy`); else False.
     """
     if m >= PARALLEL_MIN_ELEMENTS:
         return True
-    return m >= PARALLEL_IDLE_MIN_ELEMENTS and not _machine_busy()
+    return m >= PARALLEL_IDLE_MIN_ELEMENTS and not machine_busy()
 
 
 AVAILABLE = nb is not None

@@ -50,13 +50,26 @@ def test_the_parallel_kernel_runs_parallel_after_the_serial_one_was_cached(tmp_p
     assert out.stdout.strip() in {"omp", "tbb", "workqueue"}
 
 
-def test_mid_sizes_go_parallel_only_on_an_idle_machine(monkeypatch):
+@pytest.mark.parametrize(("machine_s", "idle"), [(2.0, True), (4.0, False)])
+def test_mid_sizes_go_parallel_only_while_other_processes_leave_a_core(monkeypatch, machine_s, idle):
+    """Over 2 s this process used 2 CPU-seconds; the machine 2 (only ours: idle) or 4 (another core busy)."""
     from singval import linalg3
 
-    cores = os.cpu_count() or 1
-    for load, idle in ((0.2, True), (cores + 3.0, False)):
-        monkeypatch.setattr(linalg3.os, "getloadavg", lambda load=load: (load, load, load))
-        monkeypatch.setattr(linalg3, "_load_seen", [-1e9, 0.0])  # no reading kept from before
-        assert linalg3.use_parallel(linalg3.PARALLEL_MIN_ELEMENTS)  # large: always
-        assert linalg3.use_parallel(linalg3.PARALLEL_IDLE_MIN_ELEMENTS) is idle
-        assert not linalg3.use_parallel(linalg3.PARALLEL_IDLE_MIN_ELEMENTS - 1)  # small: never
+    clock = iter([10.0, 12.0])
+    own = iter([5.0, 7.0])
+    machine = iter([100.0, 100.0 + machine_s])
+    monkeypatch.setattr(linalg3, "_cpu", linalg3._CpuReading())
+    monkeypatch.setattr(linalg3.time, "monotonic", lambda: next(clock))
+    monkeypatch.setattr(linalg3.time, "process_time", lambda: next(own))
+    monkeypatch.setattr(linalg3._CpuReading, "_machine_seconds", staticmethod(lambda: next(machine)))
+    assert linalg3.use_parallel(linalg3.PARALLEL_IDLE_MIN_ELEMENTS)  # first reading: not busy yet
+    assert linalg3.use_parallel(linalg3.PARALLEL_IDLE_MIN_ELEMENTS) is idle  # the second decides
+    assert linalg3.use_parallel(linalg3.PARALLEL_MIN_ELEMENTS)  # large: always, without a reading
+    assert not linalg3.use_parallel(linalg3.PARALLEL_IDLE_MIN_ELEMENTS - 1)  # small: never
+
+
+def test_the_machine_reading_is_real():
+    from singval import linalg3
+
+    seconds = linalg3._CpuReading._machine_seconds()
+    assert seconds is None or seconds > 0.0
