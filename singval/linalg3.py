@@ -76,6 +76,7 @@ class _CpuReading:
 
 
 _cpu = _CpuReading()
+_cpu.update()  # the first reading at import, so the first kernels (after the problem's build) have a verdict
 
 
 def machine_busy() -> bool:
@@ -84,7 +85,7 @@ def machine_busy() -> bool:
     Returns
     -------
     bool
-        False until a second reading exists.
+        False until a second reading exists (the first is taken at import).
     """
     return _cpu.update()
 
