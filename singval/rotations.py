@@ -44,7 +44,8 @@ def polar(A: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 
 def _rotation_factor(A: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                                       NDArray[np.float64]]:
-    """``(R, s, Vᵀ)`` of the det-corrected polar decomposition of ``A`` (..., d, d): ``A = R Vᵀᵀ diag(s) Vᵀ``."""
+    """``(R, s, Vᵀ)`` of the det-corrected polar decomposition of ``A`` (..., d, d): ``A = R V diag(s) Vᵀ``, the
+    last entry of ``s`` carrying the sign of ``det A``."""
     U, s, Vt = np.linalg.svd(A)
     keep_result("svd", s, A)  # the loop's bound check after a re-anchoring takes the same singular values
     det = np.linalg.det(U @ Vt)
@@ -71,7 +72,8 @@ def project_to_rotations(A: ArrayLike) -> NDArray[np.float64]:
     -----
     Large (m, 3, 3) stacks (from 20,000 matrices, with numba) take the parallel pass of
     :func:`singval.linalg3.rotations3` instead of numpy's SVD: the re-anchoring of a 972,000-tet map took
-    3.1 s per iteration here (numpy's full SVD 2.5 s).
+    3.1 s per iteration here (numpy's full SVD 2.5 s). That path does not leave numpy's singular values in
+    :mod:`singval.memo`, so the loop's bound check after a re-anchoring takes its own (values only, 1.4 s).
     """
     A = _as_square_stack(A)
     from singval.linalg3 import rotations3  # numba: imported on first use
