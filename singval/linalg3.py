@@ -67,7 +67,10 @@ class _CpuReading:
             return self.busy
         machine, own = self._machine_seconds(), time.process_time()
         if machine is None:  # not Linux: the load average, of which this process may be one
-            self.busy = os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5 + 1.0
+            try:
+                self.busy = os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5 + 1.0
+            except (AttributeError, OSError):  # no load average (Windows): take the machine as idle
+                self.busy = False
         elif self.at is not None:
             others = ((machine - self.machine) - (own - self.own)) / (now - self.at)
             self.busy = others > BUSY_CORES
