@@ -26,125 +26,24 @@ AVAILABLE = kernels.AVAILABLE
 if AVAILABLE:
     import numba as nb
 
-    from singval.solvers.admm.kernels import (
-        _chunk,
-        _eigen_ascending,
-        _hypo_level,
-        _jacobi3,
-        _order3_desc,
-        _pd3,
-        _pd3_shifted,
-        _sym_into,
-        compile_pair,
-    )
+    from singval.solvers.admm.kernels import _anchored_min_into, _chunk, _sigma_max_into, compile_pair
 
     @nb.njit(cache=True, inline="always")
     def _relaxed(A: Array, Z: Array, U: Array, j: int, alpha: float, a: Array, y: Array) -> None:
-        """``a = α A[j] + (1 − α) Z[j]`` and ``y = a + U[j]`` (3, 3)."""
+        """``a = α A[j] + (1 − α) Z[j]`` (3, 3) and ``y[0] = a + U[j]`` (``y`` of shape (1, 3, 3))."""
         beta = 1 - alpha
         for p in range(3):
             for q in range(3):
                 v = alpha * A[j, p, q] + beta * Z[j, p, q]
                 a[p, q] = v
-                y[p, q] = v + U[j, p, q]
+                y[0, p, q] = v + U[j, p, q]
 
     @nb.njit(cache=True, inline="always")
-    def _sigma_max_one(y: Array, tj: float, fixed_t: bool, g: Array, v: Array, W: Array, sv: Array,  # noqa: C901
-                       order: NDArray[np.int64], z: Array) -> float:  # (numba: one element's projection, inline)
-        """Projection of ``(y, tj)`` onto ``{σmax(Z) <= t}`` into ``z``; returns ``t'`` (``tj`` when fixed)."""
-        tt = tj if tj > 0.0 else 0.0
+    def _dual_into(a: Array, Z: Array, U: Array, j: int) -> None:
+        """``U[j] += a − Z[j]``."""
         for p in range(3):
             for q in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += y[c, p] * y[c, q]
-                g[p, q] = acc
-        if tj > 0.0 and _pd3(tt * tt - g[0, 0], -g[0, 1], -g[0, 2], tt * tt - g[1, 1], -g[1, 2], tt * tt - g[2, 2]):
-            for p in range(3):
-                for q in range(3):
-                    z[p, q] = y[p, q]
-            return tj
-        _jacobi3(g, v)
-        _order3_desc(g[0, 0], g[1, 1], g[2, 2], order)
-        for i in range(3):
-            x = g[order[i], order[i]]
-            sv[i] = np.sqrt(x) if x > 0.0 else 0.0
-        tout = tj
-        if fixed_t:
-            tp = tt
-        else:
-            tp = tj
-            csum = 0.0
-            for i in range(3):
-                csum += sv[i]
-                cand = (tj + csum) / (i + 2)
-                nxt = sv[i + 1] if i < 2 else -np.inf
-                if sv[i] > cand and cand >= nxt:
-                    tp = cand
-                    break
-            if tp < 0.0:
-                tp = 0.0
-            tout = tp
-        for p in range(3):
-            for q in range(3):
-                W[p, q] = 0.0
-        for i in range(3):
-            s_i = sv[i]
-            r = tp / s_i if (s_i > tp and s_i > 0.0) else 1.0
-            col = order[i]
-            for p in range(3):
-                for q in range(3):
-                    W[p, q] += r * v[p, col] * v[q, col]
-        for p in range(3):
-            for q in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += y[p, c] * W[c, q]
-                z[p, q] = acc
-        return tout
-
-    @nb.njit(cache=True, inline="always")
-    def _anchored_min_one(y: Array, sj: float, R: Array, j: int, fixed_s: bool, B: Array, E: Array,  # noqa: C901
-                          P: Array, M: Array, ls: Array, order: NDArray[np.int64], z: Array) -> float:
-        """Projection of ``(y, sj)`` onto ``{λmin(sym(R[j]ᵀ Z)) >= s}`` into ``z``; returns ``s'``."""
-        for p in range(3):
-            for q in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += R[j, c, p] * y[c, q]
-                B[p, q] = acc
-        _sym_into(B, E)
-        if _pd3_shifted(E, sj):
-            for p in range(3):
-                for q in range(3):
-                    z[p, q] = y[p, q]
-            return sj
-        _eigen_ascending(E, P, ls, order)
-        sp = sj if fixed_s else _hypo_level(ls, sj)
-        for p in range(3):
-            for q in range(3):
-                M[p, q] = 0.5 * (B[p, q] - B[q, p])  # the skew part is kept
-        for i in range(3):
-            li = ls[i] if ls[i] > sp else sp
-            col = order[i]
-            for p in range(3):
-                for q in range(3):
-                    M[p, q] += li * P[p, col] * P[q, col]
-        for p in range(3):
-            for q in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += R[j, p, c] * M[c, q]
-                z[p, q] = acc
-        return sp
-
-    @nb.njit(cache=True, inline="always")
-    def _dual_into(a: Array, z: Array, U: Array, Zout: Array, j: int) -> None:
-        """``Zout[j] = z`` and ``U[j] += a − z``."""
-        for p in range(3):
-            for q in range(3):
-                Zout[j, p, q] = z[p, q]
-                U[j, p, q] = U[j, p, q] + (a[p, q] - z[p, q])
+                U[j, p, q] = U[j, p, q] + (a[p, q] - Z[j, p, q])
 
     def _fused_body(A: Array, alpha: float, fixed: bool, R: Array, Z1: Array, U1: Array, T1: Array, u1: Array,
                     t1: Array, Z2: Array, U2: Array, T2: Array, u2: Array,
@@ -159,8 +58,7 @@ if AVAILABLE:
         for ch in nb.prange(nchunks):
             lo, hi = _chunk(ch, m, nchunks)
             a = np.empty((3, 3))
-            y = np.empty((3, 3))
-            z = np.empty((3, 3))
+            y = np.empty((1, 3, 3))
             g = np.empty((3, 3))
             v = np.empty((3, 3))
             W = np.empty((3, 3))
@@ -171,16 +69,16 @@ if AVAILABLE:
                 # the σmax copy
                 _relaxed(A, Z1, U1, j, alpha, a, y)
                 s1 = alpha * t1[j] + beta * T1[j]
-                tp = _sigma_max_one(y, s1 + u1[j], fixed, g, v, W, sv, order, z)
+                tp = _sigma_max_into(y, 0, s1 + u1[j], fixed, g, v, W, sv, order, Z1n, j)
                 T1n[j] = t1[j] if fixed else tp
-                _dual_into(a, z, U1, Z1n, j)
+                _dual_into(a, Z1n, U1, j)
                 u1[j] = u1[j] + (s1 - T1n[j])
                 # the σmin copy, anchored at R[j]
                 _relaxed(A, Z2, U2, j, alpha, a, y)
                 s2 = alpha * t2[j] + beta * T2[j]
-                sp = _anchored_min_one(y, s2 + u2[j], R, j, fixed, g, v, W, M, sv, order, z)
+                sp = _anchored_min_into(y, 0, s2 + u2[j], R, j, fixed, g, v, W, M, sv, order, Z2n)
                 T2n[j] = t2[j] if fixed else sp
-                _dual_into(a, z, U2, Z2n, j)
+                _dual_into(a, Z2n, U2, j)
                 u2[j] = u2[j] + (s2 - T2n[j])
         return Z1n, T1n, Z2n, T2n
 

@@ -119,73 +119,106 @@ if AVAILABLE:
                     M[a, b] += li * P[a, col] * P[b, col]
         _mul_into(R, M, j, Z)
 
-    def _sigma_max_body(Y: Array, t: Array, fixed_t: bool) -> tuple[Array, Array]:  # noqa: C901 (numba: the per-element loop body stays inline)
+    @nb.njit(cache=True, inline="always")
+    def _sigma_max_into(Y: Array, iy: int, tj: float, fixed_t: bool, g: Array, v: Array, W: Array,  # noqa: C901
+                        sv: Array, order: NDArray[np.int64], Z: Array, iz: int) -> float:
+        """``Z[iz]``: the projection of ``(Y[iy], tj)`` onto ``{σmax(Z) <= t}``; returns ``t'`` (``tj`` when
+        ``fixed_t`` or already inside). ``g, v, W`` (3, 3), ``sv`` (3,), ``order`` (3,) are scratch."""
+        tt = tj if tj > 0.0 else 0.0
+        for p in range(3):
+            for q in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += Y[iy, c, p] * Y[iy, c, q]
+                g[p, q] = acc
+        if tj > 0.0 and _pd3(tt * tt - g[0, 0], -g[0, 1], -g[0, 2], tt * tt - g[1, 1], -g[1, 2], tt * tt - g[2, 2]):
+            for p in range(3):
+                for q in range(3):
+                    Z[iz, p, q] = Y[iy, p, q]
+            return tj
+        _jacobi3(g, v)
+        _order3_desc(g[0, 0], g[1, 1], g[2, 2], order)
+        for i in range(3):
+            x = g[order[i], order[i]]
+            sv[i] = np.sqrt(x) if x > 0.0 else 0.0
+        tout = tj
+        if fixed_t:
+            tp = tt
+        else:
+            tp = tj
+            csum = 0.0
+            for i in range(3):
+                csum += sv[i]
+                cand = (tj + csum) / (i + 2)
+                nxt = sv[i + 1] if i < 2 else -np.inf
+                if sv[i] > cand and cand >= nxt:
+                    tp = cand
+                    break
+            if tp < 0.0:
+                tp = 0.0
+            tout = tp
+        for p in range(3):
+            for q in range(3):
+                W[p, q] = 0.0
+        for i in range(3):
+            s_i = sv[i]
+            r = tp / s_i if (s_i > tp and s_i > 0.0) else 1.0
+            col = order[i]
+            for p in range(3):
+                for q in range(3):
+                    W[p, q] += r * v[p, col] * v[q, col]
+        for p in range(3):
+            for q in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += Y[iy, p, c] * W[c, q]
+                Z[iz, p, q] = acc
+        return tout
+
+    @nb.njit(cache=True, inline="always")
+    def _anchored_min_into(Y: Array, iy: int, sj: float, R: Array, j: int, fixed_s: bool, B: Array, E: Array,
+                           P: Array, M: Array, ls: Array, order: NDArray[np.int64], Z: Array) -> float:
+        """``Z[j]``: the projection of ``(Y[iy], sj)`` onto ``{λmin(sym(R[j]ᵀ Z)) >= s}``; returns ``s'`` (``sj``
+        when ``fixed_s`` or already inside). ``B, E, P, M`` (3, 3), ``ls`` (3,), ``order`` (3,) are scratch."""
+        for p in range(3):
+            for q in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += R[j, c, p] * Y[iy, c, q]
+                B[p, q] = acc
+        _sym_into(B, E)
+        if _pd3_shifted(E, sj):
+            for p in range(3):
+                for q in range(3):
+                    Z[j, p, q] = Y[iy, p, q]
+            return sj
+        _eigen_ascending(E, P, ls, order)
+        sp = sj if fixed_s else _hypo_level(ls, sj)
+        _anchored_rebuild(R, B, P, ls, order, sp, M, j, Z)
+        return sp
+
+    def _sigma_max_body(Y: Array, t: Array, fixed_t: bool) -> tuple[Array, Array]:
         m = Y.shape[0]
-        Z = Y.copy()
-        tout = t.copy()
+        Z = np.empty_like(Y)
+        tout = np.empty_like(t)
         nchunks = max(1, min(m, 64))
         for ch in nb.prange(nchunks):
             lo, hi = _chunk(ch, m, nchunks)
             g, v, W, _, sv, order = _scratch()
             for j in range(lo, hi):
-                tj = t[j]
-                tt = tj if tj > 0.0 else 0.0
-                _tmul_into(Y, Y, j, g)
-                if tj > 0.0 and _pd3(tt * tt - g[0, 0], -g[0, 1], -g[0, 2], tt * tt - g[1, 1], -g[1, 2],
-                                     tt * tt - g[2, 2]):
-                    continue
-                _jacobi3(g, v)
-                _order3_desc(g[0, 0], g[1, 1], g[2, 2], order)
-                for i in range(3):
-                    x = g[order[i], order[i]]
-                    sv[i] = np.sqrt(x) if x > 0.0 else 0.0
-                if fixed_t:
-                    tp = tt
-                else:
-                    tp = tj
-                    csum = 0.0
-                    for i in range(3):
-                        csum += sv[i]
-                        cand = (tj + csum) / (i + 2)
-                        nxt = sv[i + 1] if i < 2 else -np.inf
-                        if sv[i] > cand and cand >= nxt:
-                            tp = cand
-                            break
-                    if tp < 0.0:
-                        tp = 0.0
-                    tout[j] = tp
-                for a in range(3):
-                    for b in range(3):
-                        W[a, b] = 0.0
-                for i in range(3):
-                    s_i = sv[i]
-                    r = tp / s_i if (s_i > tp and s_i > 0.0) else 1.0
-                    col = order[i]
-                    for a in range(3):
-                        for b in range(3):
-                            W[a, b] += r * v[a, col] * v[b, col]
-                _mul_into(Y, W, j, Z)
+                tout[j] = _sigma_max_into(Y, j, t[j], fixed_t, g, v, W, sv, order, Z, j)
         return Z, tout
 
     def _anchored_min_body(Y: Array, s: Array, R: Array, fixed_s: bool) -> tuple[Array, Array]:
         m = Y.shape[0]
-        Z = Y.copy()
-        sout = s.copy()
+        Z = np.empty_like(Y)
+        sout = np.empty_like(s)
         nchunks = max(1, min(m, 64))
         for ch in nb.prange(nchunks):
             lo, hi = _chunk(ch, m, nchunks)
             B, E, P, M, ls, order = _scratch()
             for j in range(lo, hi):
-                sj = s[j]
-                _tmul_into(R, Y, j, B)
-                _sym_into(B, E)
-                if _pd3_shifted(E, sj):
-                    continue
-                _eigen_ascending(E, P, ls, order)
-                sp = sj if fixed_s else _hypo_level(ls, sj)
-                if not fixed_s:
-                    sout[j] = sp
-                _anchored_rebuild(R, B, P, ls, order, sp, M, j, Z)
+                sout[j] = _anchored_min_into(Y, j, s[j], R, j, fixed_s, B, E, P, M, ls, order, Z)
         return Z, sout
 
     _sigma_max_par, _sigma_max_ser = compile_pair(_sigma_max_body)

@@ -30,13 +30,16 @@ def _state(m: int, seed: int) -> dict[str, np.ndarray]:
     return st
 
 
+def _relaxed(st: dict[str, np.ndarray], alpha: float) -> tuple[np.ndarray, ...]:
+    """The loop's over-relaxed points ``α A + (1 − α) Z_c`` and scalars ``α t_c + (1 − α) T_c``."""
+    A = st["A"]
+    return (alpha * A + (1 - alpha) * st["Z1"], alpha * A + (1 - alpha) * st["Z2"],
+            alpha * st["t1"] + (1 - alpha) * st["T1"], alpha * st["t2"] + (1 - alpha) * st["T2"])
+
+
 def _numpy_lines(st: dict[str, np.ndarray], alpha: float, fixed: bool) -> tuple[np.ndarray, ...]:
     """The loop's numpy update (loop.py, the unfused path), with the numpy projections as the reference."""
-    A = st["A"]
-    A1 = alpha * A + (1 - alpha) * st["Z1"]
-    A2 = alpha * A + (1 - alpha) * st["Z2"]
-    s1 = alpha * st["t1"] + (1 - alpha) * st["T1"]
-    s2 = alpha * st["t2"] + (1 - alpha) * st["T2"]
+    A1, A2, s1, s2 = _relaxed(st, alpha)
     Z1, T1 = project_sigma_max_epigraph(A1 + st["U1"], s1 + st["u1"], fixed_t=fixed)
     Z2, T2 = project_anchored_min(A2 + st["U2"], s2 + st["u2"], st["R"], fixed_s=fixed)
     if fixed:
@@ -46,11 +49,7 @@ def _numpy_lines(st: dict[str, np.ndarray], alpha: float, fixed: bool) -> tuple[
 
 def _kernel_lines(st: dict[str, np.ndarray], alpha: float, fixed: bool) -> tuple[np.ndarray, ...]:
     """The same with the numba projections (kernels.py), which the fused pass must reproduce bit for bit."""
-    A = st["A"]
-    A1 = alpha * A + (1 - alpha) * st["Z1"]
-    A2 = alpha * A + (1 - alpha) * st["Z2"]
-    s1 = alpha * st["t1"] + (1 - alpha) * st["T1"]
-    s2 = alpha * st["t2"] + (1 - alpha) * st["T2"]
+    A1, A2, s1, s2 = _relaxed(st, alpha)
     Z1, T1 = kernels.project_sigma_max_epigraph3(A1 + st["U1"], s1 + st["u1"], fixed)
     Z2, T2 = kernels.project_anchored_min3(A2 + st["U2"], s2 + st["u2"], st["R"], fixed)
     if fixed:
