@@ -68,7 +68,7 @@ class _CpuReading:
         machine, own = self._machine_seconds(), time.process_time()
         if machine is None:  # not Linux: the load average, of which this process may be one
             try:
-                self.busy = os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5 + 1.0
+                self.busy = os.getloadavg()[0] > (os.cpu_count() or 1) + BUSY_CORES  # this process's ~1 besides
             except (AttributeError, OSError):  # no load average (Windows): take the machine as idle
                 self.busy = False
         elif self.at is not None:
@@ -202,14 +202,29 @@ if AVAILABLE:
         return ch * m // nchunks, (ch + 1) * m // nchunks
 
     @nb.njit(cache=True, inline="always")
-    def _right_vectors(A: Array, j: int, g: Array, v: Array, order: NDArray[np.int64], V: Array) -> None:
-        """``V`` (3, 3): the eigenvectors of ``A[j]ᵀ A[j]`` by descending eigenvalue, ``det V = +1``."""
-        for p in range(3):
-            for q in range(3):
+    def _tmul_pair(R: Array, i: int, Y: Array, j: int, out: Array) -> None:
+        """``out = R[i]ᵀ Y[j]`` for stacks (., 3, 3), into ``out`` (3, 3)."""
+        for a in range(3):
+            for b in range(3):
                 acc = 0.0
                 for c in range(3):
-                    acc += A[j, c, p] * A[j, c, q]
-                g[p, q] = acc
+                    acc += R[i, c, a] * Y[j, c, b]
+                out[a, b] = acc
+
+    @nb.njit(cache=True, inline="always")
+    def _mul_pair(R: Array, i: int, M: Array, Z: Array, j: int) -> None:
+        """``Z[j] = R[i] M`` for stacks (., 3, 3) and ``M`` (3, 3)."""
+        for a in range(3):
+            for b in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += R[i, a, c] * M[c, b]
+                Z[j, a, b] = acc
+
+    @nb.njit(cache=True, inline="always")
+    def _right_vectors(A: Array, j: int, g: Array, v: Array, order: NDArray[np.int64], V: Array) -> None:
+        """``V`` (3, 3): the eigenvectors of ``A[j]ᵀ A[j]`` by descending eigenvalue, ``det V = +1``."""
+        _tmul_pair(A, j, A, j, g)
         _jacobi3(g, v)
         _order3_desc(g[0, 0], g[1, 1], g[2, 2], order)
         for i in range(3):

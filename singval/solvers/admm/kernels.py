@@ -29,6 +29,8 @@ if AVAILABLE:
     _chunk = linalg3._chunk
     _jacobi3 = linalg3._jacobi3
     _order3_desc = linalg3._order3_desc
+    _tmul_pair = linalg3._tmul_pair
+    _mul_pair = linalg3._mul_pair
 
     @nb.njit(cache=True, inline="always")
     def _pd3(s00: float, s01: float, s02: float, s11: float, s12: float, s22: float) -> bool:
@@ -63,22 +65,12 @@ if AVAILABLE:
     @nb.njit(cache=True, inline="always")
     def _tmul_into(R: Array, Y: Array, j: int, out: Array) -> None:
         """``out = R[j]ᵀ Y[j]`` for stacks (m, 3, 3), into ``out`` (3, 3)."""
-        for a in range(3):
-            for b in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += R[j, c, a] * Y[j, c, b]
-                out[a, b] = acc
+        _tmul_pair(R, j, Y, j, out)
 
     @nb.njit(cache=True, inline="always")
     def _mul_into(R: Array, M: Array, j: int, Z: Array) -> None:
         """``Z[j] = R[j] M`` for stacks (m, 3, 3) and ``M`` (3, 3)."""
-        for a in range(3):
-            for b in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += R[j, a, c] * M[c, b]
-                Z[j, a, b] = acc
+        _mul_pair(R, j, M, Z, j)
 
     @nb.njit(cache=True, inline="always")
     def _sym_into(B: Array, E: Array) -> None:
@@ -125,12 +117,7 @@ if AVAILABLE:
         """``Z[iz]``: the projection of ``(Y[iy], tj)`` onto ``{σmax(Z) <= t}``; returns ``t'`` (``tj`` when
         ``fixed_t`` or already inside). ``g, v, W`` (3, 3), ``sv`` (3,), ``order`` (3,) are scratch."""
         tt = tj if tj > 0.0 else 0.0
-        for p in range(3):
-            for q in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += Y[iy, c, p] * Y[iy, c, q]
-                g[p, q] = acc
+        _tmul_pair(Y, iy, Y, iy, g)
         if tj > 0.0 and _pd3(tt * tt - g[0, 0], -g[0, 1], -g[0, 2], tt * tt - g[1, 1], -g[1, 2], tt * tt - g[2, 2]):
             for p in range(3):
                 for q in range(3):
@@ -167,12 +154,7 @@ if AVAILABLE:
             for p in range(3):
                 for q in range(3):
                     W[p, q] += r * v[p, col] * v[q, col]
-        for p in range(3):
-            for q in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += Y[iy, p, c] * W[c, q]
-                Z[iz, p, q] = acc
+        _mul_pair(Y, iy, W, Z, iz)
         return tout
 
     @nb.njit(cache=True, inline="always")
@@ -180,12 +162,7 @@ if AVAILABLE:
                            P: Array, M: Array, ls: Array, order: NDArray[np.int64], Z: Array) -> float:
         """``Z[j]``: the projection of ``(Y[iy], sj)`` onto ``{λmin(sym(R[j]ᵀ Z)) >= s}``; returns ``s'`` (``sj``
         when ``fixed_s`` or already inside). ``B, E, P, M`` (3, 3), ``ls`` (3,), ``order`` (3,) are scratch."""
-        for p in range(3):
-            for q in range(3):
-                acc = 0.0
-                for c in range(3):
-                    acc += R[j, c, p] * Y[iy, c, q]
-                B[p, q] = acc
+        _tmul_pair(R, j, Y, iy, B)
         _sym_into(B, E)
         if _pd3_shifted(E, sj):
             for p in range(3):
