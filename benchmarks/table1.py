@@ -58,7 +58,8 @@ MODELS: dict[str, dict] = {
                       k=20.0),
     # bone: k = 20 stalls in phase-I, k = 40 makes Clarabel fail numerically there; k = 60 completes
     "bone": dict(source="bone", edge_length_fac=0.05, balance_steps=40, k=60.0),
-    # cow.obj: fTetWild's boundary has genus 1 at edge 0.05 and 0.035 (a tunnel), so it cannot map to a cube
+    # cow.obj: fTetWild's boundary has genus 1 at edge 0.05 and 0.035 (the tail passes into the rump); repaired
+    # (surface_repair.py) it is genus 0, but the sphere image of its thin tail has inverted triangles
     "cow": dict(source="cow", edge_length_fac=0.05, k=10.0),
     "airplane": dict(source="airplane", edge_length_fac=0.05, k=20.0),
     # organs of pyvista's bundled frog segmentation (singval/apps/parameterization/organs.py), surfaces
@@ -75,7 +76,7 @@ MODELS: dict[str, dict] = {
                        tetwild_options={"epsilon": 0.002}, k=20.0),
 }
 
-#: the models that complete on this machine (full bunny: fTetWild too slow, cow: genus 1 after fTetWild; the organs
+#: the models that complete on this machine (full bunny: fTetWild too slow, cow: its tail on the sphere; the organs
 #: with --max-iters 1, see table1_notes.md)
 DEFAULT_MODELS = ("sphere", "airplane", "bone", "bunny-s", "sphere-40k", "frog-heart", "frog-brain")
 

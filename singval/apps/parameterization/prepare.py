@@ -132,14 +132,27 @@ def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, 
 
     A mesh is rejected when its boundary is not genus 0 (fTetWild closed a near-contact into a tunnel) or
     its cube layout has inverted triangles; the attempts of :data:`TET_ATTEMPTS` follow, and the first
-    error is raised (with what was tried) when all fail.
+    error is raised (with what was tried) when all fail. After the first rejection, a surface that
+    intersects itself is repaired (:func:`~.surface_repair.repair_self_intersections`) and the later
+    attempts mesh the repaired surface (the last item of the tuple says what was repaired, else None).
     """
+    from singval.apps.parameterization.surface_repair import repair_self_intersections
     from singval.mesh import boundary_faces
 
     errors: list[str] = []
     first: MeshError | None = None
     times: dict[str, float] = {}
+    repaired: dict | None = None
     for key, eps_fac, el_fac in TET_ATTEMPTS:
+        if errors and repaired is None:
+            t0 = time.perf_counter()
+            fixed = repair_self_intersections(src)
+            times["surface_repair"] = time.perf_counter() - t0
+            repaired = {} if fixed is None else fixed[1]
+            if fixed is not None:
+                src = fixed[0]
+                errors.append("the input surface intersects itself "
+                              f"({repaired['self_intersecting_faces']} triangles); later attempts mesh it repaired")
         opts = dict(tetwild_options or {})
         if eps_fac != 1.0:
             opts["epsilon"] = float(opts.get("epsilon", 1e-3)) * eps_fac
@@ -167,9 +180,11 @@ def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, 
             errors.append(f"attempt {key} (epsilon x{eps_fac:g}, edge length x{el_fac:g}): {exc}")
             log.warning("%s: tet mesh rejected (%s); trying another", src.name, exc)
             continue
-        return (V, T, S, cb, sph, n_tets0, n_verts0, len(errors) + 1, norm), times
+        n_attempts = sum(e.startswith("attempt") for e in errors) + 1
+        return (V, T, S, cb, sph, n_tets0, n_verts0, n_attempts, norm, repaired or None), times
     assert first is not None
-    raise MeshError(f"{first} (every one of {len(errors)} fTetWild meshes was rejected: " + "; ".join(errors[1:])
+    n_attempts = sum(e.startswith("attempt") for e in errors)
+    raise MeshError(f"{first} (every one of {n_attempts} fTetWild meshes was rejected: " + "; ".join(errors[1:])
                     + ")") from first
 
 
@@ -211,7 +226,7 @@ def prepare(source: str | Any, *, edge_length_fac: float = PARAM.edge_length_fac
     src: SurfaceSource = load_source(source, name=name)
     src.info = check_genus0(src.V, src.F, f"{src.name} ({src.origin})")
     src = decimate(src, max_faces) if max_faces else src
-    (V, T, S, cb, sph, n_tets0, n_verts0, attempts, norm), lt = _tets_and_layout(
+    (V, T, S, cb, sph, n_tets0, n_verts0, attempts, norm, repaired), lt = _tets_and_layout(
         src, edge_length_fac, tetwild_options, balance_steps, cache=cache, cache_dir=cache_dir)
     times.update(lt)
     t3 = time.perf_counter()
@@ -231,7 +246,7 @@ def prepare(source: str | Any, *, edge_length_fac: float = PARAM.edge_length_fac
                          "cube [-1/2, 1/2]^3 (volume 1)",
         "scale": norm["scale"], "n_vertices_tetwild": n_verts0, "n_tets_tetwild": n_tets0,
         "n_vertices": len(V), "n_tets": len(T), "n_boundary_vertices": int(bv.size),
-        "sphere": sph, "boundary_layout": cb.stats, "tet_attempts": attempts,
+        "sphere": sph, "boundary_layout": cb.stats, "tet_attempts": attempts, "surface_repair": repaired,
         "harmonic": {"flips": int(np.sum(det <= 0)), "energy": float(np.sum(fmap.volumes * np.sum(A * A, axis=(1, 2)))),
                      "median_distortion": float(np.median(np.minimum(dist, 1e12))),
                      "p99_distortion": float(np.percentile(np.minimum(dist, 1e12), 99))},
