@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from singval.solvers.admm import phase1_kernels
 from singval.solvers.admm.extract import StructuredProblem
-from singval.solvers.admm.loop import AdmmLoop, Run
+from singval.solvers.admm.loop import AdmmLoop, Run, weighted_transpose
 from singval.solvers.admm.options import AdmmOptions
 from singval.solvers.admm.projections import _hypograph_of_min, anchored_rebuild, anchored_split
 
@@ -164,7 +164,8 @@ class AdmmPhase1(AdmmLoop):
         self.ball_w = self.vol
         self.w = np.ones_like(self.w)
         self.w9 = np.ones_like(self.w9)
-        self.L = (self.D.T @ self.D).tocsr()
+        self.DtW = weighted_transpose(self.D, self.w9)
+        self.L = (self.DtW @ self.D).tocsr()
         self.rho = float(self.opt.rho) if self.opt.rho is not None else PHASE1_RHO
         self.adapt = 0
         if not self.fixed_cols.size:
