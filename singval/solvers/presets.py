@@ -29,12 +29,15 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "high": {"mosek_params": {"MSK_DPAR_INTPNT_CO_TOL_REL_GAP": 1e-10, "MSK_DPAR_INTPNT_CO_TOL_PFEAS": 1e-10}},
     },
     "SINGVAL_ADMM": {
-        # inexact_decrease: 2x the preset's loop tol (LOOP_TOL), so the loop never stops on an inexact step (it was
-        # 10x: at 60k tets 10x ended the inexact solves after 11 re-anchorings and 2x after 19, 104 s -> 82 s for
-        # the twisted bar, objective 5.8e-7 relative lower; scale.py A/B, quiet machine, load 1.0)
-        "low": {"eps_abs": 1e-5, "eps_rel": 1e-3, "eps_dual": 1e-3, "inexact_decrease": 2e-4},
-        "default": {"eps_abs": 1e-6, "eps_rel": 1e-4, "eps_dual": 1e-4, "inexact_decrease": 2e-5},
-        "high": {"eps_abs": 1e-8, "eps_rel": 1e-6, "eps_dual": 1e-6, "max_iters": 20_000, "inexact_decrease": 2e-7},
+        # inexact_decrease: 1.1x the preset's loop tol (LOOP_TOL), so the loop never stops on an inexact step (it
+        # was 10x, then 2x: at 60k tets 10x ended the inexact solves after 11 re-anchorings and 2x after 19, 104 s
+        # -> 82 s for the twisted bar, objective 5.8e-7 relative lower; scale.py A/B, quiet machine, load 1.0).
+        # 2x -> 1.1x, the same twisted bar in one sitting (load 2.3-3.9): 30k 1,750 -> 1,545 ADMM iterations in all,
+        # 60k 1,760 -> 1,555 (54.5 -> 45.5 s), two more re-anchorings, objective 3e-5 relative lower at both
+        "low": {"eps_abs": 1e-5, "eps_rel": 1e-3, "eps_dual": 1e-3, "inexact_decrease": 1.1e-4},
+        "default": {"eps_abs": 1e-6, "eps_rel": 1e-4, "eps_dual": 1e-4, "inexact_decrease": 1.1e-5},
+        "high": {"eps_abs": 1e-8, "eps_rel": 1e-6, "eps_dual": 1e-6, "max_iters": 20_000,
+                 "inexact_decrease": 1.1e-7},
     },
     "SDPA": {  # sdpa-python's parameters (SDPA 7 defaults: epsilonStar = epsilonDash = 1e-7, 100 iterations)
         "low": {"epsilonStar": 1e-5, "epsilonDash": 1e-5},

@@ -61,7 +61,7 @@ class AdmmOptions:
         the bound, (b) the objective at ``x`` is below the start's by at least ``inexact_decrease``
         times ``max(1, |f_start|)``, and (c) the map itself meets the (untightened) bound by SVD
         to ``certify_tol`` with no flipped element, the same test the exact stop applies. (b)
-        keeps the loop's objective strictly decreasing and, as it is above the loop's tolerance (2× in the presets),
+        keeps the loop's objective strictly decreasing and, as it is above the loop's tolerance (1.1× in the presets),
         never lets the loop stop on an inexact step: once the decrease stalls every solve runs to
         the full stopping test, as without this option.
     inexact_every : int
@@ -79,7 +79,7 @@ class AdmmOptions:
         at 40, 80 was worse than 40; the map's bound violation, the slowest quantity, falls faster.
     inexact_decrease : float
         Least decrease of an inexact step, relative to ``max(1, |objective|)`` like the loop's
-        ``tol``; keep it above that ``tol`` (the presets: 2×), so the loop never stops on an inexact step.
+        ``tol``; keep it above that ``tol`` (the presets: 1.1×), so the loop never stops on an inexact step.
     eqc_max_iters : int
         Iterations per solve for eqc. An eqc step needs no exact ``τ``: the caller certifies
         each map's distortion by SVD and lowers ``k`` to it; the ADMM state carries over to the
@@ -103,7 +103,7 @@ class AdmmOptions:
     inexact_every: int = 25
     inexact_margin: float = 1e-3
     inexact_rho: float = 2.0
-    inexact_decrease: float = 2e-5
+    inexact_decrease: float = 1.1e-5
     numba: bool = True
     fused: bool = True
     linsolve: str = "auto"
