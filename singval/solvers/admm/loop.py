@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from singval import interrupts
 from singval.errors import SolverError
+from singval.memo import singular_values
 from singval.solvers.admm import fused, kernels
 from singval.solvers.admm.accel import Anderson
 from singval.solvers.admm.extract import StructuredProblem
@@ -196,7 +197,7 @@ class AdmmLoop:
         self.U1: Array = np.zeros_like(A)
         self.U2: Array = np.zeros_like(A)
         self.U3: Array | None = np.zeros_like(A) if self.n_c == 3 else None
-        s = cast(Array, np.linalg.svd(A, compute_uv=False))
+        s = cast(Array, singular_values(A))
         self.theta = initial_theta(self.kind, s, self.k)
         self.T1, self.T2 = (np.array(v, dtype=float) for v in self._scalars(self.theta))
         self.u1: Array = np.zeros(self.m)

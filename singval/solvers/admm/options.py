@@ -45,6 +45,12 @@ class AdmmOptions:
         With the numba kernels: over-relaxation, projections and dual updates of the σmax and σmin copies in
         one pass (:mod:`.fused`; the same iterates to the last bit as the numpy lines, which ``False`` keeps
         for comparison). Not for energy budgets (a third copy) or phase-I.
+    free_step : bool
+        Before iterating, try the energy's unconstrained minimiser (one solve with the x-update's factor,
+        when the energy's Hessian is a multiple of the Dirichlet one, as for ARAP and Dirichlet): when it
+        meets this solve's convex constraints with its anchors (:func:`.scalars.anchored_feasible`) it is
+        this solve's exact optimum, taken with 0 ADMM iterations. bi/bsi/bcd without energy budgets; after
+        two misses in a row it is not tried again by this solver (the bound binds).
     linsolve : str
         Factorisation of the x-update matrix (:mod:`.linsolve`): ``"auto"`` (the fastest
         installed), ``"cholespy"`` or ``"superlu"``.
@@ -106,5 +112,6 @@ class AdmmOptions:
     inexact_decrease: float = 1.1e-5
     numba: bool = True
     fused: bool = True
+    free_step: bool = True
     linsolve: str = "auto"
     anderson: int = 0

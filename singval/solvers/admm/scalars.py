@@ -12,9 +12,11 @@ from typing import cast
 import numpy as np
 from numpy.typing import NDArray
 
+from singval.atoms.sigma_min import anchored_minorant
+from singval.memo import remembered, singular_values
 from singval.solvers.admm.svals import svals_det
 
-__all__ = ["Theta", "bound_violation", "initial_theta", "scalars", "theta_update"]
+__all__ = ["Theta", "anchored_feasible", "bound_violation", "initial_theta", "scalars", "theta_update"]
 
 Array = NDArray[np.float64]
 
@@ -95,3 +97,34 @@ def bound_violation(kind: str, A: Array, k: float) -> float:
         return float(max(s[:, 0].max() / k - 1.0, 1.0 - s[:, -1].min() * k))
     # bsi is certified with the best global scale s* = sqrt(max σmax · min σmin) (as the apps do)
     return float(np.sqrt(s[:, 0].max() / max(s[:, -1].min(), 1e-300)) / k - 1.0)
+
+
+def anchored_feasible(kind: str, A: Array, R: Array, k: float, margin: float) -> bool:
+    """Whether differentials ``A`` meet one solve's convex constraints for the working bound ``k``.
+
+    The constraints of a solve are ``σmax(A_j) <= t1_j`` and ``λmin(sym(R_jᵀ A_j)) >= t2_j`` with the
+    scalars of :func:`scalars` (bcd: ``t1 = θ_j``, ``t2 = θ_j / k``; bsi: ``k s`` and ``s / k``; bi: ``k`` and
+    ``(1 + margin)² / k``); this says whether some θ makes ``A`` feasible. ``λmin(sym(Rᵀ A)) > 0`` with ``R`` a
+    rotation implies ``det A > 0``, so a feasible map has no flipped element.
+
+    Parameters
+    ----------
+    kind : {"bcd", "bsi", "bi"}
+    A, R : ndarray, shape (m, d, d)
+        Differentials and anchors (rotations).
+    k : float
+        The working bound.
+    margin : float
+        The solver's margin (bi's lower end).
+    """
+    lam = remembered("minorant", anchored_minorant, A, R)  # the key SigmaMin.numeric reads this map's under
+    if not np.all(lam > 0):
+        return False
+    smax = singular_values(A)[:, 0]  # remembered: the loop's bound check of this map reads it again
+    if kind == "bcd":
+        return bool(np.all(smax <= k * lam))
+    if kind == "bsi":
+        return bool(smax.max() <= k * k * lam.min())
+    if kind == "bi":
+        return bool(smax.max() <= k and lam.min() >= (1.0 + margin) ** 2 / k)
+    return False

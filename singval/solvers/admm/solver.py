@@ -26,11 +26,13 @@ from typing import Any, cast
 
 import numpy as np
 
+from singval.atoms.sigma_min import anchored_minorant
+from singval.memo import remembered, singular_values
 from singval.solvers.admm.accel import Anderson
 from singval.solvers.admm.extract import StructuredProblem
 from singval.solvers.admm.loop import AdmmLoop, Array, Residuals, Run
 from singval.solvers.admm.options import INEXACT_MIN_ELEMENTS, AdmmOptions
-from singval.solvers.admm.scalars import bound_violation
+from singval.solvers.admm.scalars import anchored_feasible, bound_violation
 
 __all__ = ["AdmmOptions", "AdmmSolver"]
 
@@ -109,6 +111,11 @@ class AdmmSolver(AdmmLoop):
         if self._inexact_on() and self.opt.rho is None:
             self.rho *= self.opt.inexact_rho  # at scale: a stiffer, fixed ρ (see AdmmOptions.inexact_rho)
             self.adapt = 0
+        # Q = c L (every energy term on the Dirichlet Hessian): the free step's solve uses the x-update's factor
+        L = self.fmap.dirichlet_hessian
+        c = 2.0 * sum(coeff for coeff, _ in problem.terms)
+        self._q_multiple = c if problem.terms and c > 0 and all(t.H is L for _, t in problem.terms) else None
+        self._free_misses = 0
 
     def _inexact_on(self) -> bool:
         if self.kind == "eqc" or self.n_c == 3:
@@ -171,11 +178,40 @@ class AdmmSolver(AdmmLoop):
             q += coeff * term.linear()
         max_iters = self.opt.eqc_max_iters if self.kind == "eqc" else self.opt.max_iters
         run = self._new_run(x, fixed_vals, q, max_iters)
+        if self._free_step(run):
+            return self._finish(run, "optimal", 0, t0)
         run.acc = self._accelerator()
         if self._inexact_on():
             self._arm_inexact(run)
         status, it = self._loop(run)
         return self._finish(run, status, it, t0)
+
+    # ------------------------------------------------------------ free step
+    def _free_step(self, run: Run) -> bool:
+        """Take the energy's unconstrained minimiser when it meets this solve's convex constraints.
+
+        With ``Q = c L`` and the x-update's matrix ``M = Q + ρ n_c L = γ Q`` (``γ = (c + ρ n_c) / c``),
+        ``Q_ff x_f = -q_f - Q_fc x_c`` is ``M_ff x_f = -γ q_f - M_fc x_c``: one solve with the factor the ADMM
+        has. A feasible minimiser of the objective over all maps is the optimum over the feasible ones, so
+        the step is exact; the ADMM restarts from it (zero duals) at the next solve.
+        """
+        if (not self.opt.free_step or self._q_multiple is None or self.kind not in ("bcd", "bsi", "bi")
+                or self.n_c == 3 or self._free_misses >= 2):
+            return False
+        gamma = (self._q_multiple + self.rho * self.n_c) / self._q_multiple
+        x = run.x.copy()
+        x[self.free] = self.factor.solve(-gamma * run.q[self.free] - run.Mfc_x)
+        A: Array = (self.D @ x).reshape(self.m, self.d, self.d)
+        if not anchored_feasible(self.kind, A, run.R, self.k, self.opt.margin):
+            self._free_misses += 1
+            return False
+        self._free_misses = 0
+        self._start(x)  # the ADMM's state at the minimiser (zero duals)
+        if self.kind == "bsi":  # a global scale that the map meets: the geometric mean of its range
+            lam = float(remembered("minorant", anchored_minorant, A, run.R).min())
+            self.theta = float(np.sqrt(singular_values(A)[:, 0].max() * lam))
+        run.x, run.A, run.r_pri, run.r_dual = x, A, 0.0, 0.0
+        return True
 
     def _finish(self, run: Run, status: str, it: int, t0: float) -> dict[str, Any]:
         """Write the variables' values; the statistics of one solve."""
