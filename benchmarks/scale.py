@@ -107,7 +107,7 @@ def run_size(size: str, outer: int, options: dict) -> dict:
     return dict(size=size, m=fmap.m, n=fmap.n, outer=len(its), converged=len(its) < outer, status=res.status,
                 build_s=t_build, total_s=total, s_per_outer=float(np.mean(solve)),
                 admm_iters_mean=float(np.mean(n_admm)), admm_iters_first=n_admm[0],
-                ms_per_admm_iter=1e3 * float(np.sum(solve)) / max(1, int(np.sum(n_admm))),
+                ms_per_admm_iter=(1e3 * float(np.sum(solve)) / int(np.sum(n_admm))) if np.sum(n_admm) else float("nan"),
                 objective=res.objective, start_distortion=float(start.distortion.max()),
                 max_distortion=float(cert.distortion.max()), flips=int(cert.flips), certified=bool(cert.ok),
                 handle_error=float(np.abs(fmap.U[ends] - U0[ends]).max()), phase1=res.phase1_slack is not None,
@@ -126,17 +126,27 @@ def summarise(rows: list[dict]) -> str:
             continue
         kib = float(r["peak_rss_gib"]) * 2**20 / int(r["m"])
         lines.append(f"| {r['m']} | {r['outer']} | {r['converged']} | {float(r['admm_iters_mean']):.0f} | "
-                     f"{float(r['ms_per_admm_iter']):.1f} | {float(r['s_per_outer']):.2f} | "
+                     f"{_ms_text(r)} | {float(r['s_per_outer']):.2f} | "
                      f"{float(r['total_s']) / int(r['outer']):.2f} | {float(r['total_s']):.0f} | "
                      f"{float(r['peak_rss_gib']):.2f} | {kib:.1f} | {float(r['max_distortion']):.6f} | {r['flips']} | "
                      f"{r['certified']} | {float(r['load']):.1f} |")
     return "\n".join(lines)
 
 
+def ms_per_admm_iter(r: dict) -> float:
+    """A row's ms per ADMM iteration; NaN when its solves ran none (every solve a free step)."""
+    return float(r["ms_per_admm_iter"]) if float(r["admm_iters_mean"]) > 0 else float("nan")
+
+
+def _ms_text(r: dict) -> str:
+    ms = ms_per_admm_iter(r)
+    return f"{ms:.1f}" if np.isfinite(ms) else "- (free steps)"
+
+
 #: the series of the plot and the fits: (label, value of a row)
 SERIES = (("solve s / re-anchoring", lambda r: float(r["s_per_outer"])),
           ("wall s / re-anchoring", lambda r: float(r["total_s"]) / int(r["outer"])),
-          ("ms / ADMM iteration", lambda r: float(r["ms_per_admm_iter"])))
+          ("ms / ADMM iteration", ms_per_admm_iter))
 
 
 def plot(rows: list[dict], path: Path) -> str:
@@ -153,7 +163,10 @@ def plot(rows: list[dict], path: Path) -> str:
     fits = []
     for label, value in SERIES:
         t = np.array([value(r) for r in ok])
-        slope = float(np.polyfit(np.log(m[sel]), np.log(t[sel]), 1)[0]) if sel.sum() >= 2 else float("nan")
+        fin = sel & np.isfinite(t)
+        if not np.isfinite(t).any():
+            continue  # no ADMM iterations at any size
+        slope = float(np.polyfit(np.log(m[fin]), np.log(t[fin]), 1)[0]) if fin.sum() >= 2 else float("nan")
         fits.append(f"{label} ∝ m^{slope:.2f}")
         ax.loglog(m, t, "o-", label=f"{label} (slope {slope:.2f} from 8k)")
     wall = np.array([SERIES[1][1](r) for r in ok])
