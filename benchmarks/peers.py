@@ -48,15 +48,15 @@ def distortion(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> tuple[float, int,
     return float(ratio.max()), int(np.sum(det <= 0)), sd
 
 
-def run_singval(size: str) -> dict:
-    """singval's bounded run on the same bar (``scale.run_size``), in the peers' row format."""
-    r = run_size(size, 50, {})  # all of scale.py's fields too (``scale.py --from-peers`` reads them back)
+def run_singval(size: str, k: float = K) -> dict:
+    """singval's bounded run on the same bar (``scale.run_size``, bcd(``k``)), in the peers' row format."""
+    r = run_size(size, 50, {}, k)  # all of scale.py's fields too (``scale.py --from-peers`` reads them back)
     return dict(r, method="singval", iterations=r["outer"], wall_s=r["total_s"], setup_s=r["build_s"])
 
 
-def run_peer(size: str, method: str, rtol: float, max_iters: int) -> dict:
+def run_peer(size: str, method: str, rtol: float, max_iters: int, k: float = K) -> dict:
     if method == "singval":
-        return run_singval(size)
+        return run_singval(size, k)
     import igl
 
     from singval.mesh import bar
@@ -120,7 +120,7 @@ def table(rows: list[dict]) -> str:
         for r in here:
             ours = r["method"] == "singval"
             name = "singval SINGVAL_ADMM" if ours else f"libigl {r['method']}"
-            bound = f"bcd({K:g}), certified {r['certified']}" if ours else "none"
+            bound = f"bcd({float(r.get('k') or K):g}), certified {r['certified']}" if ours else "none"
             lines.append(md_row(r["m"], name, bound, r["iterations"], r["converged"], f"{float(r['wall_s']):.1f}",
                                 f"{float(r['wall_s']) / slim:.2f}x", f"{float(r['max_distortion']):.4f}", r["flips"],
                                 f"{float(r['handle_error']):.1e}", f"{float(r['peak_rss_gib']):.2f}",
@@ -135,11 +135,13 @@ def main() -> None:
     ap.add_argument("--rtol", type=float, default=1e-4)
     ap.add_argument("--max-iters", type=int, default=100)
     ap.add_argument("--timeout", type=float, default=1800.0)
+    ap.add_argument("--k", type=float, default=K, help="singval's bcd bound (scale.py's: 3, which this bar never "
+                    "reaches; below SLIM's max distortion, ~1.8, the bound binds and the ADMM runs)")
     ap.add_argument("--out", default=str(HERE / "results" / "peers"))
     ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
-        print(json.dumps(run_peer(args.worker[0], args.worker[1], args.rtol, args.max_iters)))
+        print(json.dumps(run_peer(args.worker[0], args.worker[1], args.rtol, args.max_iters, args.k)))
         return
     out = Path(args.out)
     rows: list[dict] = []
@@ -147,7 +149,7 @@ def main() -> None:
         for method in args.methods.split(","):
             print(f"[peers] {size} {method} ...", file=sys.stderr, flush=True)
             cmd = [sys.executable, __file__, "--worker", size, method, "--rtol", str(args.rtol),
-                   "--max-iters", str(args.max_iters)]
+                   "--max-iters", str(args.max_iters), "--k", str(args.k)]
             try:
                 done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout, check=True)
             except (subprocess.CalledProcessError, subprocess.TimeoutExpired) as exc:

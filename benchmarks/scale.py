@@ -63,7 +63,7 @@ def twist_bend(V: np.ndarray, arc: float = ARC) -> np.ndarray:
     return np.column_stack([px, py, zt + c[2]])
 
 
-def problem(size: str):
+def problem(size: str, k: float = K):
     import cvxpy as cp
 
     from singval.constraints import bcd, positions
@@ -76,19 +76,19 @@ def problem(size: str):
     U0 = twist_bend(V)
     ends = np.flatnonzero((V[:, 0] <= V[:, 0].min() + 0.5) | (V[:, 0] >= V[:, 0].max() - 0.5))
     fmap = SimplicialMap(V, T, U0=U0)
-    prob = cp.Problem(cp.Minimize(arap(fmap)), bcd(fmap, K) + positions(fmap, ends, U0[ends]))
+    prob = cp.Problem(cp.Minimize(arap(fmap)), bcd(fmap, k) + positions(fmap, ends, U0[ends]))
     return fmap, prob, ends
 
 
-def run_size(size: str, outer: int, options: dict) -> dict:
+def run_size(size: str, outer: int, options: dict, k: float = K) -> dict:
     warnings.filterwarnings("ignore")
     import singval as sv
 
     t0 = time.perf_counter()
-    fmap, prob, ends = problem(size)
+    fmap, prob, ends = problem(size, k)
     U0 = fmap.U.copy()
     t_build = time.perf_counter() - t0
-    start = sv.certify(fmap.differentials(), distortion=K, orientation=True)
+    start = sv.certify(fmap.differentials(), distortion=k, orientation=True)
     t1 = time.perf_counter()
 
     def progress(rec) -> None:  # one line per solve on stderr (the driver logs it to a file)
@@ -101,10 +101,10 @@ def run_size(size: str, outer: int, options: dict) -> dict:
                    callback=progress)
     total = time.perf_counter() - t1
     its = res.main_iterations
-    cert = sv.certify(fmap.differentials(), distortion=K, orientation=True)
+    cert = sv.certify(fmap.differentials(), distortion=k, orientation=True)
     n_admm = [r.solver_iterations for r in its]
     solve = [r.solve_time for r in its]
-    return dict(size=size, m=fmap.m, n=fmap.n, outer=len(its), converged=len(its) < outer, status=res.status,
+    return dict(size=size, k=k, m=fmap.m, n=fmap.n, outer=len(its), converged=len(its) < outer, status=res.status,
                 build_s=t_build, total_s=total, s_per_outer=float(np.mean(solve)),
                 admm_iters_mean=float(np.mean(n_admm)), admm_iters_first=n_admm[0],
                 ms_per_admm_iter=(1e3 * float(np.sum(solve)) / int(np.sum(n_admm))) if np.sum(n_admm) else float("nan"),
