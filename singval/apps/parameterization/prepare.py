@@ -142,7 +142,8 @@ def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, 
     errors: list[str] = []
     first: MeshError | None = None
     times: dict[str, float] = {}
-    repaired: dict | None = None
+    repaired: dict | None = None  # None: not tried yet; {}: nothing to repair
+    repair_line: list[str] = []
     for key, eps_fac, el_fac in TET_ATTEMPTS:
         if errors and repaired is None:
             t0 = time.perf_counter()
@@ -151,8 +152,8 @@ def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, 
             repaired = {} if fixed is None else fixed[1]
             if fixed is not None:
                 src = fixed[0]
-                errors.append("the input surface intersects itself "
-                              f"({repaired['self_intersecting_faces']} triangles); later attempts mesh it repaired")
+                repair_line = ["the input surface intersects itself "
+                               f"({repaired['self_intersecting_faces']} triangles); later attempts mesh it repaired"]
         opts = dict(tetwild_options or {})
         if eps_fac != 1.0:
             opts["epsilon"] = float(opts.get("epsilon", 1e-3)) * eps_fac
@@ -180,12 +181,10 @@ def _tets_and_layout(src, edge_length_fac: float, tetwild_options: dict | None, 
             errors.append(f"attempt {key} (epsilon x{eps_fac:g}, edge length x{el_fac:g}): {exc}")
             log.warning("%s: tet mesh rejected (%s); trying another", src.name, exc)
             continue
-        n_attempts = sum(e.startswith("attempt") for e in errors) + 1
-        return (V, T, S, cb, sph, n_tets0, n_verts0, n_attempts, norm, repaired or None), times
+        return (V, T, S, cb, sph, n_tets0, n_verts0, len(errors) + 1, norm, repaired or None), times
     assert first is not None
-    n_attempts = sum(e.startswith("attempt") for e in errors)
-    raise MeshError(f"{first} (every one of {n_attempts} fTetWild meshes was rejected: " + "; ".join(errors[1:])
-                    + ")") from first
+    raise MeshError(f"{first} (every one of {len(errors)} fTetWild meshes was rejected: "
+                    + "; ".join(repair_line + errors[1:]) + ")") from first
 
 
 def prepare(source: str | Any, *, edge_length_fac: float = PARAM.edge_length_fac,
