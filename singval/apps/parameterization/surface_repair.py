@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from singval.apps.parameterization.sources import SurfaceSource, check_genus0
+from singval.apps.parameterization.sphere import triangle_areas
 from singval.errors import MeshError
 
 __all__ = ["REPAIR_ROUNDS", "repair_self_intersections", "self_intersecting_faces"]
@@ -104,7 +105,7 @@ def repair_self_intersections(src: SurfaceSource) -> tuple[SurfaceSource, dict] 
 def _centroid_shift(V0: NDArray, F0: NDArray, V1: NDArray, F1: NDArray) -> float:
     """Shift of the area-weighted surface centroid, relative to the bounding-box diagonal (a sanity figure)."""
     def centroid(V: NDArray, F: NDArray) -> NDArray:
-        a = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+        a = triangle_areas(V, F)
         return (a[:, None] * V[F].mean(axis=1)).sum(axis=0) / a.sum()
 
     return float(np.linalg.norm(centroid(V1, F1) - centroid(V0, F0)) / np.linalg.norm(np.ptp(V0, axis=0)))
