@@ -30,6 +30,16 @@ REPAIR_ROUNDS = 4
 MAX_HOLE_EDGES = 1000
 
 
+def _selected(V: NDArray[np.float64], F: NDArray[np.int64]):  # -> pymeshlab.MeshSet
+    """A pymeshlab MeshSet of ``(V, F)`` with its self-intersecting triangles selected."""
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int32)))
+    ms.compute_selection_by_self_intersections_per_face()
+    return ms
+
+
 def self_intersecting_faces(V: NDArray[np.float64], F: NDArray[np.int64]) -> NDArray[np.bool_]:
     """Triangles that intersect another triangle of the same surface (pymeshlab).
 
@@ -42,12 +52,8 @@ def self_intersecting_faces(V: NDArray[np.float64], F: NDArray[np.int64]) -> NDA
     -------
     ndarray of bool, shape (b,)
     """
-    import pymeshlab
-
-    ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int32)))
-    ms.compute_selection_by_self_intersections_per_face()
-    return np.asarray(ms.current_mesh().face_selection_array(), dtype=bool)
+    ms = _selected(V, F)  # kept alive while its mesh is read (the mesh is the set's, not a copy)
+    return np.array(ms.current_mesh().face_selection_array(), dtype=bool)  # a copy: it outlives the set
 
 
 def repair_self_intersections(src: SurfaceSource) -> tuple[SurfaceSource, dict] | None:
@@ -66,33 +72,28 @@ def repair_self_intersections(src: SurfaceSource) -> tuple[SurfaceSource, dict] 
         centroid, relative to the bounding-box diagonal); None when ``src`` has no self-intersection or
         the repair did not give a closed, manifold, connected, genus-0 surface free of them.
     """
-    import pymeshlab
-
-    bad = self_intersecting_faces(src.V, src.F)
-    if not bad.any():
+    ms = _selected(src.V, src.F)
+    n_bad = int(ms.current_mesh().selected_face_number())
+    if n_bad == 0:
         return None
-    ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(src.V, np.asarray(src.F, dtype=np.int32)))
-    n_bad, rounds = int(bad.sum()), 0
-    for rounds in range(1, REPAIR_ROUNDS + 1):
-        ms.compute_selection_by_self_intersections_per_face()
-        if ms.current_mesh().selected_face_number() == 0:
-            rounds -= 1
-            break
+    rounds = 0
+    while ms.current_mesh().selected_face_number() and rounds < REPAIR_ROUNDS:
+        rounds += 1
         ms.apply_selection_dilatation()
         ms.meshing_remove_selected_vertices_and_faces()
         ms.meshing_remove_unreferenced_vertices()
         ms.meshing_repair_non_manifold_edges()
         ms.meshing_close_holes(maxholesize=MAX_HOLE_EDGES, newfaceselected=False)
+        ms.compute_selection_by_self_intersections_per_face()  # what the next round removes
+    if ms.current_mesh().selected_face_number():
+        log.warning("%s: self-intersections left after %d repair rounds", src.name, rounds)
+        return None
     m = ms.current_mesh()
-    V, F = np.asarray(m.vertex_matrix(), dtype=np.float64), np.asarray(m.face_matrix(), dtype=np.int64)
+    V, F = np.array(m.vertex_matrix(), dtype=np.float64), np.array(m.face_matrix(), dtype=np.int64)  # copies
     try:
         info = check_genus0(V, F, f"{src.name} after the self-intersection repair")
     except MeshError as exc:
         log.warning("%s", exc)
-        return None
-    if self_intersecting_faces(V, F).any():
-        log.warning("%s: self-intersections left after %d repair rounds", src.name, rounds)
         return None
     done = {"self_intersecting_faces": n_bad, "rounds": rounds, "faces_before": len(src.F), "faces_after": len(F),
             "centroid_shift": _centroid_shift(src.V, src.F, V, F)}
