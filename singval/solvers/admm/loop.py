@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple, cast
 
 import numpy as np
@@ -122,7 +123,6 @@ class AdmmLoop:
         self.w: Array = fmap.volumes
         self.ball_w: Array = self.w  # the weights of the budget's norm
         self.w9: Array = fmap.volume_weights
-        self.DtW = weighted_transpose(self.D, self.w9)
         self.L = fmap.dirichlet_hessian
         Q = sp.csr_matrix((self.N, self.N))
         for coeff, term in problem.terms:
@@ -145,6 +145,12 @@ class AdmmLoop:
         self.total_iterations = 0
 
     # ------------------------------------------------------------------ setup
+    @cached_property
+    def DtW(self) -> sp.csr_matrix:
+        """``Dᵀ W`` (:func:`weighted_transpose`) for the weights ``w9``, built at first use (phase-I sets its
+        own weights in its constructor, before any)."""
+        return weighted_transpose(self.D, self.w9)
+
     def _initial_rho(self) -> float:
         if self.opt.rho is not None:
             return float(self.opt.rho)
@@ -187,10 +193,12 @@ class AdmmLoop:
         """``M_fc x_c``: the fixed entries' share of the x-update's right-hand side."""
         return self.M[self.free][:, self.fixed_cols] @ fixed_vals if self.fixed_cols.size else 0.0
 
-    def _start(self, x: Array) -> None:
-        """(Re)start from map ``x``: copies and scalars from its differentials, zero duals."""
+    def _start(self, x: Array, A: Array | None = None) -> None:
+        """(Re)start from map ``x``: copies and scalars from its differentials ``A`` (computed when not given),
+        zero duals."""
         self.x = x.copy()
-        A: Array = (self.D @ x).reshape(self.m, self.d, self.d)
+        if A is None:
+            A = (self.D @ x).reshape(self.m, self.d, self.d)
         self.Z1: Array = A.copy()
         self.Z2: Array = A.copy()
         self.Z3: Array | None = A.copy() if self.n_c == 3 else None

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from singval.solvers.admm import phase1_kernels
 from singval.solvers.admm.extract import StructuredProblem
-from singval.solvers.admm.loop import AdmmLoop, Run, weighted_transpose
+from singval.solvers.admm.loop import AdmmLoop, Run
 from singval.solvers.admm.options import AdmmOptions
 from singval.solvers.admm.projections import _hypograph_of_min, anchored_rebuild, anchored_split
 
@@ -163,8 +163,7 @@ class AdmmPhase1(AdmmLoop):
         self.vol = self.w
         self.ball_w = self.vol
         self.w = np.ones_like(self.w)
-        self.w9 = np.ones_like(self.w9)
-        self.DtW = weighted_transpose(self.D, self.w9)
+        self.w9 = np.ones_like(self.w9)  # before the first use of DtW, which is built from it
         self.L = (self.DtW @ self.D).tocsr()
         self.rho = float(self.opt.rho) if self.opt.rho is not None else PHASE1_RHO
         self.adapt = 0

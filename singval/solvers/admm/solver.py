@@ -206,7 +206,7 @@ class AdmmSolver(AdmmLoop):
             self._free_misses += 1
             return False
         self._free_misses = 0
-        self._start(x)  # the ADMM's state at the minimiser (zero duals)
+        self._start(x, A)  # the ADMM's state at the minimiser (zero duals)
         if self.kind == "bsi":  # a global scale that the map meets: the geometric mean of its range
             lam = float(remembered("minorant", anchored_minorant, A, run.R).min())
             self.theta = float(np.sqrt(singular_values(A)[:, 0].max() * lam))
