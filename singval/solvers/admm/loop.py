@@ -142,6 +142,7 @@ class AdmmLoop:
         self.x: Array | None = None
         self.theta: Theta = None
         self.k = self.bound.k_value()
+        self.margin = self.opt.margin  # the working bound's relative margin (the main solver may widen it)
         self.total_iterations = 0
 
     # ------------------------------------------------------------------ setup
@@ -234,7 +235,7 @@ class AdmmLoop:
                    eps_rel=self.opt.eps_rel, A=(self.D @ x).reshape(self.m, self.d, self.d))
 
     def _scalars(self, theta: Theta) -> tuple[Array, Array]:
-        return scalars(self.kind, theta, self.k, self.m, self.opt.margin)
+        return scalars(self.kind, theta, self.k, self.m, self.margin)
 
     # -------------------------------------------------------------- iterate
     def _loop(self, run: Run) -> tuple[str, int]:

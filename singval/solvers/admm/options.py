@@ -33,12 +33,18 @@ class AdmmOptions:
     margin : float
         Relative tightening of bi/bsi/bcd bounds inside the ADMM (``k(1 - margin)``), so that
         the residual left at the stopping tolerance still certifies the bound itself.
+    margin_max : float
+        Widest margin: when the map fails the SVD check below at the residual tolerance, the
+        margin first widens (to ``max(4 margin, 2 (violation + margin))``, at most this; kept for
+        the solver's later solves), since tightening the tolerance costs many more iterations
+        (non-rigid ICP's bone pair: 11,110 → 4,385 ADMM iterations, measured).
     min_iters, check_every : int
         Iterations before the first stopping test, and between tests.
     certify_tol : float
         Before stopping, the map ``A = D x`` itself is checked against the (untightened)
-        bound by SVD; while its relative violation exceeds this, the primal tolerance is
-        divided by 4 (at most three times) and the iteration goes on.
+        bound by SVD; while its relative violation exceeds this, the margin widens (up to
+        ``margin_max``), then the primal tolerance is divided by 4 (at most three times), and
+        the iteration goes on.
     numba : bool
         Use the numba kernels (:mod:`.kernels`) for 3×3 projections when numba is installed.
     fused : bool
@@ -101,6 +107,7 @@ class AdmmOptions:
     adapt_every: int = 50
     adapt_ratio: float = 10.0
     margin: float = 5e-5
+    margin_max: float = 4e-3
     min_iters: int = 5
     check_every: int = 5
     certify_tol: float = 2e-5

@@ -96,14 +96,34 @@ class AdmmSolver(AdmmLoop):
         """
         if not self._residuals_small(run, it, res):
             return self._offer(run, it)
-        if bound_violation(self.kind, run.A, self.bound.k_value()) <= self.opt.certify_tol:
+        violation = bound_violation(self.kind, run.A, self.bound.k_value())
+        if violation <= self.opt.certify_tol:
             return True
+        if self._widen(violation):
+            return False
         if run.tightened >= 3:
             run.bound_broken = True
             return True
         run.eps_rel /= 4.0
         run.tightened += 1
         return False
+
+    def _widen(self, violation: float) -> bool:
+        """After a failed SVD check: widen the working bound's margin (kept for this solver's later solves).
+
+        The map over the bound by ``violation`` (relative) at the residual tolerance means the margin is below
+        what that tolerance leaves; it becomes ``max(4 margin, 2 (violation + margin))``, at most
+        ``margin_max``. False when it cannot grow (at ``margin_max``, a flip, or eqc): then the tolerance is
+        tightened instead.
+        """
+        if self.kind == "eqc" or not np.isfinite(violation) or self.margin >= self.opt.margin_max:
+            return False
+        self.margin = min(self.opt.margin_max, max(4.0 * self.margin, 2.0 * (violation + self.margin)))
+        if self._m_in is not None and self._m_in < self.margin:
+            self._m_in = self.margin
+        self.k = self.bound.k_value() * (1.0 - max(self.margin, self._m_in or 0.0))
+        log.debug("SVD check: violation %.2e, margin widened to %.2e", violation, self.margin)
+        return True
 
     # -------------------------------------------------------------- inexact
     def __init__(self, problem: StructuredProblem, options: AdmmOptions | None = None) -> None:
@@ -131,8 +151,8 @@ class AdmmSolver(AdmmLoop):
         """Offers are allowed when the start map meets the bound (then it is feasible for this solve);
         the working bound is then tightened by the current inexact margin."""
         if self._m_in is None:
-            self._m_in = max(self.opt.inexact_margin, self.opt.margin)
-        if self._m_in <= self.opt.margin:
+            self._m_in = max(self.opt.inexact_margin, self.margin)
+        if self._m_in <= self.margin:
             return  # stalled before: solve exactly from now on
         if bound_violation(self.kind, run.A, self.bound.k_value()) > self.opt.certify_tol:
             return
@@ -161,8 +181,8 @@ class AdmmSolver(AdmmLoop):
     def _tighten(self, run: Run) -> None:
         assert self._m_in is not None
         self._m_in /= 4.0
-        if self._m_in <= self.opt.margin:
-            self._m_in = self.opt.margin
+        if self._m_in <= self.margin:
+            self._m_in = self.margin
             run.f0 = None  # an exact solve from here, under the usual margin
         self.k = self.bound.k_value() * (1.0 - self._m_in)
 
@@ -171,7 +191,7 @@ class AdmmSolver(AdmmLoop):
         """Run ADMM for the current anchors / k / targets; write the variables' values; return stats."""
         t0 = time.perf_counter()
         k = self.bound.k_value()
-        self.k = k if self.kind == "eqc" else k * (1.0 - self.opt.margin)
+        self.k = k if self.kind == "eqc" else k * (1.0 - self.margin)
         x, fixed_vals = self._load_start()
         q = np.zeros(self.N)
         for coeff, term in self.p.terms:
@@ -202,7 +222,7 @@ class AdmmSolver(AdmmLoop):
         x = run.x.copy()
         x[self.free] = self.factor.solve(-gamma * run.q[self.free] - run.Mfc_x)
         A: Array = (self.D @ x).reshape(self.m, self.d, self.d)
-        if not anchored_feasible(self.kind, A, run.R, self.k, self.opt.margin):
+        if not anchored_feasible(self.kind, A, run.R, self.k, self.margin):
             self._free_misses += 1
             return False
         self._free_misses = 0
