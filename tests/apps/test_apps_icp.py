@@ -6,6 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from singval.apps.nonrigid_icp import (
     CorrespondenceOptions,
+    closest_kernel,
     correspondence_error,
     embed,
     enclosing_mesh,
@@ -20,7 +21,7 @@ from singval.apps.nonrigid_icp import (
 )
 from singval.apps.nonrigid_icp.correspondence import fit_blocks
 from singval.apps.nonrigid_icp.fit import FitTerm, block_sqrt
-from singval.apps.nonrigid_icp.geometry import bbox_diagonal, closest_points
+from singval.apps.nonrigid_icp.geometry import ClosestPointIndex, bbox_diagonal, closest_points
 from singval.apps.nonrigid_icp.loops import k_schedule, lambda_schedule
 from singval.errors import BoundError, MeshError, SingvalError
 from singval.maps import SimplicialMap
@@ -47,11 +48,13 @@ def tetra_surface():
 # ------------------------------------------------------------------ geometry
 
 
-def test_closest_points_match_brute_force():
+@pytest.mark.parametrize("kernel", [False, pytest.param(True, marks=pytest.mark.skipif(
+    not closest_kernel.AVAILABLE, reason="numba not installed"))])
+def test_closest_points_match_brute_force(kernel):
     rng = np.random.default_rng(1)
     V, F = load_source("sphere")
     P = rng.normal(size=(200, 3)) * 0.4
-    cp_ = closest_points(P, V, F)
+    cp_ = ClosestPointIndex(V, F).query(P, kernel=kernel)
     # brute force over every triangle with the same exact projection
     from singval.apps.nonrigid_icp.geometry import _project_triangles
 
@@ -63,6 +66,7 @@ def test_closest_points_match_brute_force():
     rec = np.einsum("qk,qkd->qd", cp_.bary, V[F[cp_.faces]])
     np.testing.assert_allclose(rec, cp_.points, atol=1e-12)
     assert np.all(cp_.bary >= -1e-12) and np.allclose(cp_.bary.sum(axis=1), 1)
+    np.testing.assert_allclose(closest_points(P, V, F).points, cp_.points, atol=1e-12)  # the default path
 
 
 @pytest.mark.parametrize("resolution", [6, 10])

@@ -1,9 +1,10 @@
 """Triangle-surface geometry for non-rigid ICP: checks, normals, exact closest points on a mesh.
 
 Closest points are found with ``scipy.spatial.cKDTree`` candidates (the faces around the
-nearest vertices and the faces with the nearest centroids) and an exact, vectorised
-point–triangle projection (Ericson, *Real-Time Collision Detection*, §5.1.5) on each
-candidate. This is exact whenever the closest face is among the candidates, which holds
+nearest vertices and the faces with the nearest centroids) and an exact point–triangle
+projection (Ericson, *Real-Time Collision Detection*, §5.1.5) on each candidate: a numba pass
+(:mod:`.closest_kernel`), or the vectorised numpy one without numba. :class:`ClosestPointIndex`
+keeps the trees of one mesh for many queries (rigid ICP). This is exact whenever the closest face is among the candidates, which holds
 for meshes whose triangles are not much larger than their neighbours' (every mesh used
 here); :func:`closest_points` documents the knobs.
 """
@@ -17,12 +18,14 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from singval.apps.nonrigid_icp import closest_kernel
 from singval.errors import MeshError
 from singval.mesh._arrays import as_elements, as_vertices
 from singval.mesh.topology import surface_info
 
 __all__ = ["Surface", "as_surface", "check_source", "check_target", "vertex_normals", "face_normals",
-           "closest_points", "ClosestPoints", "boundary_edge_mask", "surface_area", "bbox_diagonal"]
+           "closest_points", "ClosestPoints", "ClosestPointIndex", "boundary_edge_mask", "surface_area",
+           "bbox_diagonal"]
 
 
 @dataclass
@@ -230,46 +233,62 @@ class ClosestPoints:
     distance: NDArray[np.float64]
 
 
-def closest_points(P: ArrayLike, V: NDArray[np.float64], F: NDArray[np.int64], *, k_vertices: int = 6,
-                   k_faces: int = 6, chunk: int = 20_000) -> ClosestPoints:
-    """Closest points of ``P`` on the triangle mesh ``(V, F)``.
+class ClosestPointIndex:
+    """Closest points on one triangle mesh ``(V, F)``, for many queries: the search trees are built once.
 
     Parameters
     ----------
-    P : array_like, shape (q, 3)
-        Query points.
     V : ndarray, shape (n, 3)
     F : ndarray, shape (k, 3)
     k_vertices, k_faces : int
         Candidates: every triangle around the ``k_vertices`` nearest vertices and the
         ``k_faces`` triangles with the nearest centroids (``cKDTree``); each is projected exactly.
-    chunk : int
-        Query points per batch (memory).
-
-    Returns
-    -------
-    ClosestPoints
     """
-    P = np.asarray(P, dtype=float).reshape(-1, 3)
-    q = len(P)
-    vtree = cKDTree(V)
-    ftree = cKDTree(V[F].mean(axis=1))
-    VF = _vertex_faces(F, len(V))
-    kv = min(k_vertices, len(V))
-    kf = min(k_faces, len(F))
-    out_pts = np.empty((q, 3))
-    out_f = np.empty(q, dtype=np.int64)
-    out_b = np.empty((q, 3))
-    out_d = np.empty(q)
-    for s in range(0, q, chunk):
-        Pc = P[s:s + chunk]
+
+    def __init__(self, V: NDArray[np.float64], F: NDArray[np.int64], *, k_vertices: int = 6,
+                 k_faces: int = 6) -> None:
+        self.V = np.ascontiguousarray(V, dtype=float)
+        self.F = np.ascontiguousarray(F, dtype=np.int64)
+        self.vtree = cKDTree(self.V)
+        self.ftree = cKDTree(self.V[self.F].mean(axis=1))
+        self.VF = _vertex_faces(self.F, len(self.V))
+        self.kv = min(k_vertices, len(self.V))
+        self.kf = min(k_faces, len(self.F))
+
+    def query(self, P: ArrayLike, *, chunk: int = 20_000, kernel: bool | None = None) -> ClosestPoints:
+        """Closest points of ``P`` (q, 3) on the mesh.
+
+        ``kernel``: the numba pass (:mod:`.closest_kernel`; None: when numba is installed) or the
+        vectorised numpy one (the reference); the same candidates, projection and tie rule.
+        """
+        P = np.asarray(P, dtype=float).reshape(-1, 3)
+        q = len(P)
+        use_kernel = closest_kernel.AVAILABLE if kernel is None else kernel
+        out_pts = np.empty((q, 3))
+        out_f = np.empty(q, dtype=np.int64)
+        out_b = np.empty((q, 3))
+        out_d = np.empty(q)
+        for s in range(0, q, chunk):
+            Pc = P[s:s + chunk]
+            qc = len(Pc)
+            _, vi = self.vtree.query(Pc, k=self.kv)
+            _, fi = self.ftree.query(Pc, k=self.kf)
+            vi = vi.reshape(qc, -1)
+            fi = fi.reshape(qc, -1)
+            if use_kernel:
+                pts, fc, bc, dc = closest_kernel.nearest_on_candidates(
+                    Pc, self.V, self.F, self.VF.indptr.astype(np.int64), self.VF.indices.astype(np.int64), vi, fi)
+                out_pts[s:s + qc], out_f[s:s + qc], out_b[s:s + qc], out_d[s:s + qc] = pts, fc, bc, dc
+                continue
+            self._numpy_pass(Pc, vi, fi, s, out_pts, out_f, out_b, out_d)
+        return ClosestPoints(out_pts, out_f, out_b, out_d)
+
+    def _numpy_pass(self, Pc: NDArray, vi: NDArray, fi: NDArray, s: int, out_pts: NDArray, out_f: NDArray,
+                    out_b: NDArray, out_d: NDArray) -> None:
+        V, F = self.V, self.F
         qc = len(Pc)
-        _, vi = vtree.query(Pc, k=kv)
-        _, fi = ftree.query(Pc, k=kf)
-        vi = vi.reshape(qc, -1)
-        fi = fi.reshape(qc, -1)
         # faces around the nearest vertices: rows of VF, gathered as (query, face) pairs
-        sel = VF[vi.ravel()].tocoo()
+        sel = self.VF[vi.ravel()].tocoo()
         q_of_row = np.repeat(np.arange(qc), vi.shape[1])
         pair_q = np.concatenate([q_of_row[sel.row], np.repeat(np.arange(qc), fi.shape[1])])
         pair_f = np.concatenate([sel.col, fi.ravel()])
@@ -285,4 +304,25 @@ def closest_points(P: ArrayLike, V: NDArray[np.float64], F: NDArray[np.int64], *
         out_f[s + best_q] = pair_f[first]
         out_b[s + best_q] = bary[first]
         out_d[s + best_q] = np.sqrt(d2[first])
-    return ClosestPoints(out_pts, out_f, out_b, out_d)
+
+
+def closest_points(P: ArrayLike, V: NDArray[np.float64], F: NDArray[np.int64], *, k_vertices: int = 6,
+                   k_faces: int = 6, chunk: int = 20_000) -> ClosestPoints:
+    """Closest points of ``P`` on the triangle mesh ``(V, F)`` (one query of a :class:`ClosestPointIndex`).
+
+    Parameters
+    ----------
+    P : array_like, shape (q, 3)
+        Query points.
+    V : ndarray, shape (n, 3)
+    F : ndarray, shape (k, 3)
+    k_vertices, k_faces : int
+        See :class:`ClosestPointIndex`.
+    chunk : int
+        Query points per batch (memory).
+
+    Returns
+    -------
+    ClosestPoints
+    """
+    return ClosestPointIndex(V, F, k_vertices=k_vertices, k_faces=k_faces).query(P, chunk=chunk)

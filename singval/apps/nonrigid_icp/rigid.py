@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from singval.apps.nonrigid_icp.geometry import closest_points, face_normals, vertex_normals
+from singval.apps.nonrigid_icp.geometry import ClosestPointIndex, face_normals, vertex_normals
 from singval.errors import ShapeError, SingvalError
 
 __all__ = ["Similarity", "kabsch", "rigid_icp", "rigid_align"]
@@ -122,9 +122,10 @@ def rigid_icp(P: ArrayLike, target_V: NDArray, target_F: NDArray, init: Similari
     normals = None if source_normals is None else (source_normals, face_normals(target_V, target_F))
     prev = np.inf
     cos_max = np.cos(np.radians(max_angle))
+    index = ClosestPointIndex(target_V, target_F)
     for _ in range(iters):
         Y = X.apply(P)
-        cp = closest_points(Y, target_V, target_F)
+        cp = index.query(Y)
         keep = np.ones(len(P), dtype=bool)
         if normals is not None:
             src_n, fn = normals
