@@ -4,9 +4,9 @@ Closest points are found with ``scipy.spatial.cKDTree`` candidates (the faces ar
 nearest vertices and the faces with the nearest centroids) and an exact point–triangle
 projection (Ericson, *Real-Time Collision Detection*, §5.1.5) on each candidate: a numba pass
 (:mod:`.closest_kernel`), or the vectorised numpy one without numba. :class:`ClosestPointIndex`
-keeps the trees of one mesh for many queries (rigid ICP). This is exact whenever the closest face is among the candidates, which holds
-for meshes whose triangles are not much larger than their neighbours' (every mesh used
-here); :func:`closest_points` documents the knobs.
+keeps the trees of one mesh for many queries (rigid ICP). This is exact whenever the closest
+face is among the candidates, which holds for meshes whose triangles are not much larger than
+their neighbours' (every mesh used here); :func:`closest_points` documents the knobs.
 """
 
 from __future__ import annotations

@@ -35,9 +35,9 @@ class AdmmOptions:
         the residual left at the stopping tolerance still certifies the bound itself.
     margin_max : float
         Widest margin: when the map fails the SVD check below at the residual tolerance, the
-        margin first widens (to ``max(4 margin, 2 (violation + margin))``, at most this; kept for
+        margin first widens (by twice the relative violation, at most to this; kept for
         the solver's later solves), since tightening the tolerance costs many more iterations
-        (non-rigid ICP's bone pair: 11,110 → 4,385 ADMM iterations, measured).
+        (non-rigid ICP's bone pair: 11,110 → 4,365 ADMM iterations, measured).
     min_iters, check_every : int
         Iterations before the first stopping test, and between tests.
     certify_tol : float

@@ -16,7 +16,8 @@ from singval.atoms.sigma_min import anchored_minorant
 from singval.memo import remembered, singular_values
 from singval.solvers.admm.svals import svals_det
 
-__all__ = ["Theta", "anchored_feasible", "bound_violation", "initial_theta", "scalars", "theta_update"]
+__all__ = ["Theta", "anchored_feasible", "bound_violation", "bsi_loop_scale", "initial_theta", "scalars",
+           "theta_update"]
 
 Array = NDArray[np.float64]
 
@@ -128,3 +129,21 @@ def anchored_feasible(kind: str, A: Array, R: Array, k: float, margin: float) ->
     if kind == "bi":
         return bool(smax.max() <= k and lam.min() >= (1.0 + margin) ** 2 / k)
     return False
+
+
+def bsi_loop_scale(smax: Array, smin: Array, k: float) -> float:
+    """bsi's global scale ``s`` with the least violation as the loop judges a map (each entry of
+    ``σmax_j <= k s`` and ``σmin_j >= s / k`` against its element's σmax, ``iterate.points.breaks_bounds``).
+
+    Minimises ``max(1 - k s / max_j σmax_j, max_j (s / k - σmin_j) / σmax_j)`` by bisection: the first term
+    falls with ``s``, the second rises. ``smax``, ``smin`` of shape (m,).
+    """
+    top = float(smax.max())
+    lo, hi = 0.0, k * top
+    for _ in range(60):
+        s = 0.5 * (lo + hi)
+        if 1.0 - k * s / top > float(np.max((s / k - smin) / smax)):
+            lo = s
+        else:
+            hi = s
+    return 0.5 * (lo + hi)

@@ -32,7 +32,7 @@ from singval.solvers.admm.accel import Anderson
 from singval.solvers.admm.extract import StructuredProblem
 from singval.solvers.admm.loop import AdmmLoop, Array, Residuals, Run
 from singval.solvers.admm.options import INEXACT_MIN_ELEMENTS, AdmmOptions
-from singval.solvers.admm.scalars import anchored_feasible, bound_violation
+from singval.solvers.admm.scalars import anchored_feasible, bound_violation, bsi_loop_scale
 
 __all__ = ["AdmmOptions", "AdmmSolver"]
 
@@ -112,13 +112,13 @@ class AdmmSolver(AdmmLoop):
         """After a failed SVD check: widen the working bound's margin (kept for this solver's later solves).
 
         The map over the bound by ``violation`` (relative) at the residual tolerance means the margin is below
-        what that tolerance leaves; it becomes ``max(4 margin, 2 (violation + margin))``, at most
-        ``margin_max``. False when it cannot grow (at ``margin_max``, a flip, or eqc): then the tolerance is
-        tightened instead.
+        what that tolerance leaves; it becomes ``margin + 2 violation``, at most ``margin_max`` (a 4× step
+        instead left the bsi bar 0.9 % higher at the loop's cap). False when it cannot grow (at
+        ``margin_max``, a flip, or eqc): then the tolerance is tightened instead.
         """
         if self.kind == "eqc" or not np.isfinite(violation) or self.margin >= self.opt.margin_max:
             return False
-        self.margin = min(self.opt.margin_max, max(4.0 * self.margin, 2.0 * (violation + self.margin)))
+        self.margin = min(self.opt.margin_max, self.margin + 2.0 * violation)
         if self._m_in is not None and self._m_in < self.margin:
             self._m_in = self.margin
         self.k = self.bound.k_value() * (1.0 - max(self.margin, self._m_in or 0.0))
@@ -227,11 +227,17 @@ class AdmmSolver(AdmmLoop):
             return False
         self._free_misses = 0
         self._start(x, A)  # the ADMM's state at the minimiser (zero duals)
-        if self.kind == "bsi":  # a global scale that the map meets: the geometric mean of its range
-            lam = float(remembered("minorant", anchored_minorant, A, run.R).min())
-            self.theta = float(np.sqrt(singular_values(A)[:, 0].max() * lam))
+        if self.kind == "bsi":
+            self.theta = self._bsi_scale(A, run.R)
         run.x, run.A, run.r_pri, run.r_dual = x, A, 0.0, 0.0
         return True
+
+    @staticmethod
+    def _bsi_scale(A: Array, R: Array) -> float:
+        """bsi's global scale that the map ``A`` (m, d, d) meets best: the geometric mean of its range,
+        ``sqrt(max σmax · min λmin(sym(Rᵀ A)))``, the scale at which both sides of the bound are equally loose."""
+        lam = float(remembered("minorant", anchored_minorant, A, R).min())
+        return float(np.sqrt(singular_values(A)[:, 0].max() * max(lam, 0.0)))
 
     def _finish(self, run: Run, status: str, it: int, t0: float) -> dict[str, Any]:
         """Write the variables' values; the statistics of one solve."""
@@ -241,7 +247,13 @@ class AdmmSolver(AdmmLoop):
         self.p.x.value = x.copy()
         bound = self.bound
         if bound.scale is not None:
-            bound.scale.value = float(cast(float, self.theta))
+            scale = float(cast(float, self.theta))
+            if self.kind == "bsi" and status == "optimal" and it > 0:
+                # the SVD check passed at the best scale (bound_violation); the loop judges the map with the
+                # scale written here, so it gets the one it judges best rather than the ADMM's scale iterate
+                sv = singular_values(run.A)
+                scale = bsi_loop_scale(sv[:, 0], sv[:, -1], self.bound.k_value())
+            bound.scale.value = scale
         tau = 0.0
         if bound.tau is not None:
             tau = float(cast(tuple[Array, float], self.theta)[1])
