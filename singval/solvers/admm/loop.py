@@ -285,11 +285,12 @@ class AdmmLoop:
         t1, t2 = self._scalars(self.theta)
         run.Z1_old, run.Z2_old, run.Z3_old = self.Z1, self.Z2, self.Z3
         run.A, run.t1, run.t2 = A, t1, t2
-        if run.use_kernels and self.fuses_updates and self.opt.fused and self.Z3 is None:
+        if run.use_kernels and self.fuses_updates and self.opt.fused:
             # the numpy lines below in one pass, with the same bits
             self.Z1, self.T1, self.Z2, self.T2 = fused.relax_project_dual3(
                 A, alpha, run.fixed_bounds, run.R, self.Z1, self.U1, self.T1, self.u1, t1, self.Z2, self.U2,
                 self.T2, self.u2, t2)
+            self._budget_step(run, A, alpha)
             return
         # over-relaxed points
         A1 = alpha * A + (1 - alpha) * self.Z1
@@ -303,6 +304,10 @@ class AdmmLoop:
         self.U2 += A2 - self.Z2
         self.u1 += s1 - self.T1
         self.u2 += s2 - self.T2
+        self._budget_step(run, A, alpha)
+
+    def _budget_step(self, run: Run, A: Array, alpha: float) -> None:
+        """The energy budget's copy (eqc's ball around the start), when there is one: its z- and dual update."""
         if self.Z3 is not None:
             assert self.U3 is not None and run.budget is not None
             A3 = alpha * A + (1 - alpha) * self.Z3

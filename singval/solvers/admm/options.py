@@ -50,7 +50,7 @@ class AdmmOptions:
     fused : bool
         With the numba kernels: over-relaxation, projections and dual updates of the σmax and σmin copies in
         one pass (:mod:`.fused`; the same iterates to the last bit as the numpy lines, which ``False`` keeps
-        for comparison). Not for energy budgets (a third copy) or phase-I.
+        for comparison); an energy budget's third copy (eqc) is updated after it. Not for phase-I.
     free_step : bool
         Before iterating, try the energy's unconstrained minimiser (one solve with the x-update's factor,
         when the energy's Hessian is a multiple of the Dirichlet one, as for ARAP and Dirichlet): when it

@@ -112,3 +112,43 @@ def _differentials(V: np.ndarray, T: np.ndarray, U: np.ndarray) -> np.ndarray:
     EV = (V[T[:, 1:]] - V[T[:, :1]]).transpose(0, 2, 1)
     EU = (U[T[:, 1:]] - U[T[:, :1]]).transpose(0, 2, 1)
     return EU @ np.linalg.inv(EV)
+
+
+def test_eqc_with_an_energy_budget_gives_the_same_map_fused_or_not(monkeypatch):
+    """eqc's third copy (the energy budget's ball) is updated after the fused pass: the same iterates to the last
+    bit as the numpy lines, and the fused pass really ran with the budget's copy in place."""
+    from singval.apps.handles import Handle
+    from singval.apps.quasiconformal import extremal_quasiconformal
+    from singval.mesh import cube
+    from singval.solvers.admm import loop as admm_loop
+
+    calls = {"fused": 0, "ball": 0}
+    real_fused, real_ball = fused.relax_project_dual3, admm_loop.project_ball
+
+    def count_fused(*a):
+        calls["fused"] += 1
+        return real_fused(*a)
+
+    def count_ball(*a):
+        calls["ball"] += 1
+        return real_ball(*a)
+
+    monkeypatch.setattr(admm_loop.fused, "relax_project_dual3", count_fused)
+    monkeypatch.setattr(admm_loop, "project_ball", count_ball)
+    V, T = cube(4)
+    corners = np.flatnonzero(np.all((V.min(0) == V) | (V.max(0) == V), axis=1))
+    targets = V[corners] + 0.6 * np.random.default_rng(1).standard_normal((8, 3))
+    runs = []
+    for on in (True, False):
+        calls.update(fused=0, ball=0)
+        res = extremal_quasiconformal(V, T, [Handle(corners, targets)], solver="SINGVAL_ADMM", init="aaap",
+                                      max_outer=4, solver_options={"fused": on})
+        runs.append((res, dict(calls)))
+    (on_res, on_calls), (off_res, off_calls) = runs
+    assert on_calls["fused"] > 0 and on_calls["ball"] == on_calls["fused"]  # fused, with the budget's copy
+    assert off_calls["fused"] == 0 and off_calls["ball"] > 0
+    np.testing.assert_array_equal(on_res.U, off_res.U)
+    assert on_res.extra["k_history"] == off_res.extra["k_history"]
+    s = np.linalg.svd(_differentials(V, T, on_res.U), compute_uv=False)
+    assert np.all(np.linalg.det(_differentials(V, T, on_res.U)) > 0)
+    assert np.max(s[:, 0] / s[:, -1]) <= on_res.extra["final_k"] * (1 + 1e-4)
