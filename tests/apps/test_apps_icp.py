@@ -326,3 +326,13 @@ def test_given_features_weight_the_pairs(bent_pair):
                                     target_features=TV[:, :1])
     assert np.isclose(weighted.forward_weight.sum() + weighted.backward_weight.sum(), 1.0)
     assert not np.allclose(plain.forward_weight, weighted.forward_weight)
+
+
+def test_bsi_icp_lets_the_admm_margin_widen_and_no_other_solver_sees_it():
+    from singval.apps.nonrigid_icp.loops import ICP_ADMM_MARGIN_MAX, _admm_options
+    from singval.solvers.admm.options import AdmmOptions
+
+    assert AdmmOptions().margin_max == 0.0  # elsewhere the margin never widens by default
+    assert _admm_options("SINGVAL_ADMM", None) == {"margin_max": ICP_ADMM_MARGIN_MAX}
+    assert _admm_options("singval_admm", {"margin_max": 0.0, "rho": 2.0}) == {"margin_max": 0.0, "rho": 2.0}
+    assert _admm_options("CLARABEL", None) is None and _admm_options("SCS", {"eps": 1}) == {"eps": 1}

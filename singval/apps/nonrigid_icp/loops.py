@@ -153,6 +153,19 @@ def _row(ws: Workspace, U: NDArray, it: int, t0: float, **extra) -> dict:
     return row
 
 
+#: SINGVAL_ADMM's widest margin in bsi-ICP (``AdmmOptions.margin_max``): each outer iteration's bound is a step of a
+#: schedule, so a map up to 0.4 % inside it costs nothing, and widening instead of tightening the tolerance took the
+#: bone pair from 11,110 to 4,365 ADMM iterations (architecture decision 38).
+ICP_ADMM_MARGIN_MAX = 4e-3
+
+
+def _admm_options(solver: str | None, options: dict | None) -> dict | None:
+    """The user's solver options, with :data:`ICP_ADMM_MARGIN_MAX` unless set, for SINGVAL_ADMM."""
+    if (solver or "").upper() != "SINGVAL_ADMM":
+        return options
+    return {"margin_max": ICP_ADMM_MARGIN_MAX, **(options or {})}
+
+
 def bsi_loop(ws: Workspace, *, k_max: float, delta: float, n_iterations: int, inner_iterations: int,
              lambda_f: float, lambda_s: float, solver: str | None, solver_options: dict | None,
              preset: str, progress: Callable[[dict], None] | None) -> LoopOutput:
@@ -183,7 +196,7 @@ def bsi_loop(ws: Workspace, *, k_max: float, delta: float, n_iterations: int, in
             # are recompiled every solve anyway (singval/lowering/rewrite.py)
             warnings.filterwarnings("ignore", message="You are solving a parameterized problem that is not DPP")
             res = solve(problem, solver=solver, max_iters=inner_iterations, preset=preset,
-                        solver_options=solver_options, callback=records.append)
+                        solver_options=_admm_options(solver, solver_options), callback=records.append)
         for r in records:
             d = r.to_dict()
             d["outer"] = n

@@ -34,10 +34,12 @@ class AdmmOptions:
         Relative tightening of bi/bsi/bcd bounds inside the ADMM (``k(1 - margin)``), so that
         the residual left at the stopping tolerance still certifies the bound itself.
     margin_max : float
-        Widest margin: when the map fails the SVD check below at the residual tolerance, the
-        margin first widens (by twice the relative violation, at most to this; kept for
-        the solver's later solves), since tightening the tolerance costs many more iterations
-        (non-rigid ICP's bone pair: 11,110 → 4,365 ADMM iterations, measured).
+        Widest margin (0, the default: the margin never widens). With ``margin_max > margin``, when the
+        map fails the SVD check below at the residual tolerance the margin first widens (by twice the
+        relative violation, at most to this; kept for the solver's later solves), which costs far fewer
+        iterations than tightening the tolerance but leaves the map inside the bound by up to this:
+        bsi-ICP's bone pair 11,110 → 4,365 ADMM iterations at 4e-3 (the ICP app's default, its bound
+        being a schedule), where the bar configs ended 0.2–0.3 % above Clarabel's objective (measured).
     min_iters, check_every : int
         Iterations before the first stopping test, and between tests.
     certify_tol : float
@@ -107,7 +109,7 @@ class AdmmOptions:
     adapt_every: int = 50
     adapt_ratio: float = 10.0
     margin: float = 5e-5
-    margin_max: float = 4e-3
+    margin_max: float = 0.0
     min_iters: int = 5
     check_every: int = 5
     certify_tol: float = 2e-5
