@@ -3,8 +3,10 @@ projection of every (query, candidate face) pair, keeping each query's nearest.
 
 The same candidates and the same projection (Ericson, *Real-Time Collision Detection*, §5.1.5) as the
 vectorised numpy path, which stays the reference and the fallback without numba. A tie in distance goes
-to the lowest face index, as in the numpy path. Rigid ICP's 300 calls on the bone pair (1,000 points,
-1,595 triangles): 25 ms per call in numpy, most of it in temporaries of the ~40 candidate pairs per point.
+to the lowest face index, as in the numpy path. (A degenerate triangle, whose barycentrics are not finite,
+gets 1/3 each here, where the numpy path replaces only its NaN entries.) Rigid ICP's 300 calls on the bone
+pair (1,000 points, 1,595 triangles): 25 ms per call in numpy, most of it in temporaries of the ~40
+candidate pairs per point; 6.4 ms here, of which the two kd-tree queries are about half.
 """
 
 from __future__ import annotations

@@ -252,6 +252,7 @@ class ClosestPointIndex:
         self.vtree = cKDTree(self.V)
         self.ftree = cKDTree(self.V[self.F].mean(axis=1))
         self.VF = _vertex_faces(self.F, len(self.V))
+        self._vf = (self.VF.indptr.astype(np.int64), self.VF.indices.astype(np.int64))  # the kernel's CSR
         self.kv = min(k_vertices, len(self.V))
         self.kf = min(k_faces, len(self.F))
 
@@ -276,8 +277,7 @@ class ClosestPointIndex:
             vi = vi.reshape(qc, -1)
             fi = fi.reshape(qc, -1)
             if use_kernel:
-                pts, fc, bc, dc = closest_kernel.nearest_on_candidates(
-                    Pc, self.V, self.F, self.VF.indptr.astype(np.int64), self.VF.indices.astype(np.int64), vi, fi)
+                pts, fc, bc, dc = closest_kernel.nearest_on_candidates(Pc, self.V, self.F, *self._vf, vi, fi)
                 out_pts[s:s + qc], out_f[s:s + qc], out_b[s:s + qc], out_d[s:s + qc] = pts, fc, bc, dc
                 continue
             self._numpy_pass(Pc, vi, fi, s, out_pts, out_f, out_b, out_d)

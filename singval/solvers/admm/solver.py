@@ -99,7 +99,7 @@ class AdmmSolver(AdmmLoop):
         violation = bound_violation(self.kind, run.A, self.bound.k_value())
         if violation <= self.opt.certify_tol:
             return True
-        if self._widen(violation):
+        if self._widen(run, violation):
             return False
         if run.tightened >= 3:
             run.bound_broken = True
@@ -108,7 +108,7 @@ class AdmmSolver(AdmmLoop):
         run.tightened += 1
         return False
 
-    def _widen(self, violation: float) -> bool:
+    def _widen(self, run: Run, violation: float) -> bool:
         """After a failed SVD check: widen the working bound's margin (kept for this solver's later solves).
 
         The map over the bound by ``violation`` (relative) at the residual tolerance means the margin is below
@@ -121,7 +121,8 @@ class AdmmSolver(AdmmLoop):
         self.margin = min(self.opt.margin_max, self.margin + 2.0 * violation)
         if self._m_in is not None and self._m_in < self.margin:
             self._m_in = self.margin
-        self.k = self.bound.k_value() * (1.0 - max(self.margin, self._m_in or 0.0))
+        inexact = run.f0 is not None and self._m_in is not None  # this solve works under the inexact margin
+        self.k = self.bound.k_value() * (1.0 - (max(self.margin, cast(float, self._m_in)) if inexact else self.margin))
         log.debug("SVD check: violation %.2e, margin widened to %.2e", violation, self.margin)
         return True
 
