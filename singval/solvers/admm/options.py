@@ -39,7 +39,7 @@ class AdmmOptions:
         relative violation, at most to this; kept for the solver's later solves), which costs far fewer
         iterations than tightening the tolerance but leaves the map inside the bound by up to this:
         bsi-ICP's bone pair 11,110 → 4,365 ADMM iterations at 4e-3 (the ICP app's default, its bound
-        being a schedule), where the bar configs ended 0.2–0.3 % above Clarabel's objective (measured).
+        being a schedule), where the bar configs ended 0.2–0.4 % above Clarabel's objective (measured).
     min_iters, check_every : int
         Iterations before the first stopping test, and between tests.
     certify_tol : float
