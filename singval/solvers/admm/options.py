@@ -91,6 +91,9 @@ class AdmmOptions:
         (no residual balancing). Measured on the bcd(2) bend at 8k tets to the loop's tolerance:
         369 ADMM iterations per solve with the balanced ρ (20, drifting to 5), 191 with ρ fixed
         at 40, 80 was worse than 40; the map's bound violation, the slowest quantity, falls faster.
+        Once the inexact margin has stalled (every later solve exact), residual balancing is back on:
+        the 60k twisted bar at bcd(1.8) then took 570 instead of 945 ADMM iterations in its last 8
+        solves, dual-limited at ρ = 40 with the primal residual 20× under its tolerance (measured).
     inexact_decrease : float
         Least decrease of an inexact step, relative to ``max(1, |objective|)`` like the loop's
         ``tol``; keep it above that ``tol`` (the presets: 1.1×), so the loop never stops on an inexact step.

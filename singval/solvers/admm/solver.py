@@ -185,6 +185,10 @@ class AdmmSolver(AdmmLoop):
         if self._m_in <= self.margin:
             self._m_in = self.margin
             run.f0 = None  # an exact solve from here, under the usual margin
+            if self.opt.rho is None:
+                # the fixed ρ suits inexact solves; exact ones balance it (the 60k twisted bar at bcd(1.8): its
+                # last 8 exact solves took 945 ADMM iterations at ρ = 40, primal 20× under its tolerance)
+                self.adapt = self.opt.adapt_every
         self.k = self.bound.k_value() * (1.0 - self._m_in)
 
     # ------------------------------------------------------------------ solve

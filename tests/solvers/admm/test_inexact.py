@@ -91,3 +91,26 @@ def test_the_presets_never_let_the_loop_stop_on_an_inexact_step():
 
     for preset, tol in LOOP_TOL["SINGVAL_ADMM"].items():
         assert preset_options("SINGVAL_ADMM", preset)["inexact_decrease"] > tol, preset
+
+
+def test_exact_solves_after_the_stall_balance_rho_again(monkeypatch):
+    """Inexact mode holds ρ fixed (no balancing); once its margin has stalled to the exact one, every later solve
+    is exact and balances ρ again. The loop still ends certified at Clarabel's objective."""
+    seen = []
+    real = admm_solver.AdmmSolver._finish
+
+    def spy(self, run, status, it, t0):
+        seen.append((self._m_in, self.margin, self.adapt))
+        return real(self, run, status, it, t0)
+
+    monkeypatch.setattr(admm_solver.AdmmSolver, "_finish", spy)
+    res, _ = run(monkeypatch, max_iters=40, inexact=True, inexact_every=5)
+    stalled = [adapt for m_in, margin, adapt in seen if m_in is not None and m_in <= margin]
+    early = [adapt for m_in, margin, adapt in seen if m_in is not None and m_in > margin]
+    assert stalled and early  # both phases happened in this run
+    assert all(a == 0 for a in early) and all(a == admm_solver.AdmmOptions().adapt_every for a in stalled)
+    V, T = bar(5, 2, 2)
+    ref = deform(V, T, bend(V), energy="arap", constraint="bcd", k=K, init="aaap", solver="CLARABEL", max_iters=40,
+                 tol=0.0)
+    assert res.status == "certified" and res.certificate.distortion.max() <= K * (1 + 2e-5)
+    assert res.objective == pytest.approx(ref.objective, rel=1e-4)
