@@ -121,8 +121,9 @@ class AdmmSolver(AdmmLoop):
         self.margin = min(self.opt.margin_max, self.margin + 2.0 * violation)
         if self._m_in is not None and self._m_in < self.margin:
             self._m_in = self.margin
-        inexact = run.f0 is not None and self._m_in is not None  # this solve works under the inexact margin
-        self.k = self.bound.k_value() * (1.0 - (max(self.margin, cast(float, self._m_in)) if inexact else self.margin))
+        # the inexact margin (now >= margin) while this solve works under it, else the margin
+        working = self._m_in if run.f0 is not None and self._m_in is not None else self.margin
+        self.k = self.bound.k_value() * (1.0 - working)
         log.debug("SVD check: violation %.2e, margin widened to %.2e", violation, self.margin)
         return True
 
@@ -232,17 +233,11 @@ class AdmmSolver(AdmmLoop):
             return False
         self._free_misses = 0
         self._start(x, A)  # the ADMM's state at the minimiser (zero duals)
-        if self.kind == "bsi":
-            self.theta = self._bsi_scale(A, run.R)
+        if self.kind == "bsi":  # a global scale that the map meets: the geometric mean of its range
+            lam = float(remembered("minorant", anchored_minorant, A, run.R).min())
+            self.theta = float(np.sqrt(singular_values(A)[:, 0].max() * lam))
         run.x, run.A, run.r_pri, run.r_dual = x, A, 0.0, 0.0
         return True
-
-    @staticmethod
-    def _bsi_scale(A: Array, R: Array) -> float:
-        """bsi's global scale that the map ``A`` (m, d, d) meets best: the geometric mean of its range,
-        ``sqrt(max σmax · min λmin(sym(Rᵀ A)))``, the scale at which both sides of the bound are equally loose."""
-        lam = float(remembered("minorant", anchored_minorant, A, R).min())
-        return float(np.sqrt(singular_values(A)[:, 0].max() * max(lam, 0.0)))
 
     def _finish(self, run: Run, status: str, it: int, t0: float) -> dict[str, Any]:
         """Write the variables' values; the statistics of one solve."""
